@@ -1,0 +1,79 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The one command-line entry: ``python -m finger_synth <command>``.
+
+Each subcommand lives in its own module under :mod:`finger_synth.commands`, which defines
+``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``. Modules are
+imported lazily so that ``--help`` stays fast and one broken command cannot break the others.
+"""
+
+import argparse
+import importlib
+import sys
+
+# name -> module under finger_synth.commands; kept in the order a user meets them.
+COMMANDS = {
+    'corpus': 'corpus',
+    'train': 'train',
+    'evaluate': 'evaluate',
+    'bench': 'bench',
+    'bag': 'bag',
+    'demo': 'demo',
+}
+
+
+def _load(name):
+    return importlib.import_module('finger_synth.commands.' + COMMANDS[name])
+
+
+def build_parser():
+    """Return the top-level argparse parser with every available subcommand."""
+    parser = argparse.ArgumentParser(
+        prog='python -m finger_synth',
+        description='Real-time finger motion synthesis from tracked arm motion.')
+    subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
+    for name in COMMANDS:
+        try:
+            module = _load(name)
+        except ModuleNotFoundError as error:
+            if error.name != 'finger_synth.commands.' + COMMANDS[name]:
+                raise
+            continue
+        sub = subparsers.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(sub)
+        sub.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv=None):
+    """Parse ``argv`` (default ``sys.argv[1:]``), run the subcommand, return its exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return int(args._run(args) or 0)
+
+
+def console_main(name):
+    """Return a console-script entry that runs subcommand ``name`` (for ``ros2 run``)."""
+    def entry():
+        return main([name] + sys.argv[1:])
+    return entry
+
+
+corpus_main = console_main('corpus')
+train_main = console_main('train')
+evaluate_main = console_main('evaluate')
+bench_main = console_main('bench')
+bag_main = console_main('bag')
+demo_main = console_main('demo')
