@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""finger_synth: real-time finger motion synthesis from tracked arm motion.
+"""
+finger_synth: real-time finger motion synthesis from tracked arm motion.
 
 The numerical core (motion, sensor, corpus, learn, evaluation, sources) never imports rclpy;
 the ROS 2 nodes live in :mod:`finger_synth.nodes`.

@@ -12,11 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The one command-line entry: ``python -m finger_synth <command>``.
+"""
+The one command-line entry: ``python -m finger_synth <command>``.
 
 Each subcommand lives in its own module under :mod:`finger_synth.commands`, which defines
-``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``. Modules are
-imported lazily so that ``--help`` stays fast and one broken command cannot break the others.
+``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``. Modules are imported
+lazily so that ``--help`` stays fast and one broken command cannot break the others.
 """
 
 import argparse

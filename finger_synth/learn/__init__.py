@@ -12,4 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Learning: features, segmentation, clustering, joint Gaussians, hierarchical HMM, online estimator, model file."""
+"""
+Learning layer.
+
+Features, segmentation, clustering, joint Gaussians, hierarchical HMM, online estimator and
+model file.
+"""

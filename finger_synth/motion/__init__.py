@@ -12,4 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Motion data: BVH read/write, skeleton and forward kinematics, joint mapping, finger angles, resampling (numpy, scipy)."""
+"""
+Motion data layer.
+
+BVH read/write, skeleton and forward kinematics, joint mapping presets, finger angles and
+resampling (numpy, scipy only).
+"""

@@ -12,4 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Sensor skeleton: Kinect v2 joint set and camera conventions, mocap projection, simulated sensor."""
+"""
+Sensor skeleton layer.
+
+Kinect v2 joint set and camera conventions, mocap projection, simulated sensor, TF layout.
+"""

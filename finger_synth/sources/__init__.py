@@ -12,4 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Skeleton sources for the Kinect bridge: file, OSC, JSON stream, Azure Kinect mapping, simulated (no ROS)."""
+"""
+Skeleton sources for the Kinect bridge (no ROS).
+
+File, OSC, JSON stream, Azure Kinect mapping and simulated sources.
+"""

@@ -1,0 +1,18 @@
+# finger_synth: set-up, tests and the main commands. See README.md.
+
+.PHONY: setup test demo lint lock clean
+
+setup:
+	scripts/setup_env.sh
+
+test:
+	scripts/run_tests.sh
+
+demo: setup
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( ($$$$ % 100) + 101 ))} .venv/bin/python -m finger_synth demo --out out/demo
+
+lock: setup
+	.venv/bin/pip freeze | grep -viE '^(tf2[-_]msgs|finger[-_]synth)' > requirements/constraints.txt
+
+clean:
+	rm -rf .venv .cache build install log out
