@@ -1,0 +1,192 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+replay: play a rosbag2 into the live graph where ``ros2 bag play`` is not installed.
+
+Usage::
+
+    replay BAG [--rate 2.0] [--loop] [--start-offset 3.0] [--no-clock] [--clock-rate 100]
+               [--topics /tf /tf_static] [--delay 0.5]
+
+or as ROS parameters (``--ros-args -p bag:=BAG -p rate:=2.0``). Messages are republished as
+the CDR bytes stored in the bag, with their recorded spacing divided by ``rate``; each topic
+is offered with the reliability and durability recorded in the bag (``/tf_static``
+transient-local, so late joiners still get it), ``/tf_static`` is published first even with
+a start offset, and ``/clock`` carries the bag time for nodes run with ``use_sim_time``.
+The timing decisions live in :mod:`finger_synth.bags.playback`.
+"""
+
+import argparse
+import importlib
+import sys
+import time
+
+from finger_synth.bags.playback import PlaybackPlan
+from finger_synth.bags.reader import bag_info, BagError, read_bag
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+# name -> (default, description); launch-file tests read this table.
+PARAMETERS = {
+    'bag': ('', 'rosbag2 directory to play'),
+    'rate': (1.0, 'playback speed factor (2.0 = twice as fast)'),
+    'loop': (False, 'replay the bag again and again'),
+    'start_offset': (0.0, 'seconds of bag time to skip (latched /tf_static is still sent)'),
+    'clock': (True, 'publish /clock with the bag time'),
+    'clock_rate': (100.0, '/clock ticks per second of bag time'),
+    'topics': (['', ], 'topics to play (empty: all)'),
+    'delay': (0.5, 'seconds to wait after creating publishers, for discovery'),
+}
+
+
+def message_class(msgtype):
+    """Return the rclpy message class for a type name such as ``'tf2_msgs/msg/TFMessage'``."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def qos_from_bag(profiles, latched_count=1):
+    """
+    Return the rclpy QoS to offer for a topic, from the profiles recorded in the bag.
+
+    Parameters
+    ----------
+    profiles
+        rosbags ``Qos`` list of the topic (may be empty).
+    latched_count
+        how many messages a transient-local publisher must keep, so that a
+        late joiner gets all of them.
+
+    """
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100)
+    if profiles:
+        first = profiles[0]
+        if first.reliability.name == 'BEST_EFFORT':
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT
+        if first.durability.name == 'TRANSIENT_LOCAL':
+            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+            qos.depth = max(1, int(latched_count))
+    return qos
+
+
+class ReplayNode(Node):
+    """Publish the messages of one bag with their recorded timing."""
+
+    def __init__(self, parameter_overrides=None):
+        super().__init__('replay', parameter_overrides=parameter_overrides or [])
+        for name, (default, description) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        value = {name: self.get_parameter(name).value for name in PARAMETERS}
+        if not value['bag']:
+            raise BagError('replay: no bag given (positional argument or -p bag:=DIR)')
+        topics = [t for t in value['topics'] if t] or None
+        self.info = bag_info(value['bag'])
+        messages = list(read_bag(value['bag'], topics))
+        self.plan = PlaybackPlan(
+            messages, rate=value['rate'], start_offset=value['start_offset'],
+            loop=value['loop'], clock_rate=value['clock_rate'], clock=value['clock'])
+        self.delay = float(value['delay'])
+        latched = {}
+        for message in self.plan.latched:
+            latched[message.topic] = latched.get(message.topic, 0) + 1
+        self._topic_publishers = {}
+        for summary in self.info.topics.values():
+            if topics is not None and summary.name not in topics:
+                continue
+            self._topic_publishers[summary.name] = self.create_publisher(
+                message_class(summary.msgtype), summary.name,
+                qos_from_bag(summary.qos, latched.get(summary.name, 1)))
+        # /clock as ros2 bag play offers it: reliable, volatile, small depth.
+        self._clock = self.create_publisher(Clock, '/clock', 10) if value['clock'] else None
+        self.published = 0
+        self.get_logger().info(
+            f'{value["bag"]}: {len(messages)} messages on {len(self._topic_publishers)} topics, '
+            f'{self.plan.duration_s:.1f} s per pass at rate {self.plan.rate:g}'
+            + (', looping' if self.plan.loop else ''))
+
+    def _publish_clock(self, bag_ns):
+        message = Clock()
+        message.clock.sec = bag_ns // 1_000_000_000
+        message.clock.nanosec = bag_ns % 1_000_000_000
+        self._clock.publish(message)
+
+    def play(self):
+        """Run the plan to its end (forever when looping); return the messages published."""
+        time.sleep(self.delay)
+        start = time.monotonic()
+        for event in self.plan.events():
+            wait = start + event.wall_s - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            if not rclpy.ok():
+                break
+            if event.message is None:
+                if self._clock is not None:
+                    self._publish_clock(event.bag_ns)
+                continue
+            self._topic_publishers[event.message.topic].publish(event.message.data)
+            self.published += 1
+        return self.published
+
+
+def _parse_args(argv):
+    parser = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
+    parser.add_argument('bag', nargs='?', help='rosbag2 directory')
+    parser.add_argument('--rate', type=float, help='speed factor (default 1.0)')
+    parser.add_argument('--loop', action='store_true', default=None, help='play forever')
+    parser.add_argument('--start-offset', type=float, help='seconds of bag time to skip')
+    parser.add_argument('--no-clock', dest='clock', action='store_false', default=None,
+                        help='do not publish /clock')
+    parser.add_argument('--clock-rate', type=float, help='/clock ticks per bag second')
+    parser.add_argument('--topics', nargs='+', help='only these topics')
+    parser.add_argument('--delay', type=float, help='seconds to wait before playing')
+    return parser.parse_args(argv)
+
+
+def main(args=None):
+    """Console entry ``replay``: parse arguments, play the bag, return an exit code."""
+    argv = sys.argv if args is None else args
+    options = _parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    overrides = []
+    for name in ('bag', 'rate', 'loop', 'start_offset', 'clock', 'clock_rate', 'topics',
+                 'delay'):
+        value = getattr(options, name)
+        if value is not None:
+            overrides.append(Parameter(name, value=value))
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = ReplayNode(overrides)
+        count = node.play()
+        node.get_logger().info(f'done: {count} messages published')
+        return 0
+    except (BagError, ValueError) as error:
+        print(f'replay: {error}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
