@@ -1,0 +1,294 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Figures of merit for synthesized finger motion: estimation rate, angle error, smoothness.
+
+The decision rule of the estimation rate is fixed here and nowhere else: a labelled gesture
+is *estimated as* the class that labels the output's source (the sub-model, neighbour or
+matched segment the output came from) on most of the gesture's labelled frames. Frames whose
+source carries no class (an unlabelled sub-model, a held output after a lost frame) abstain;
+a gesture on which every frame abstains is *unassigned* and counts as wrong. Ties go to the
+class named first in ``classes``, so the rule is deterministic.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Gesture:
+    """One labelled gesture of a take: frames ``start`` (inclusive) to ``end`` (exclusive)."""
+
+    take: str
+    label: str
+    start: int
+    end: int
+
+
+def gestures_from_frame_labels(take, frame_labels):
+    """
+    Return the gestures of a take as runs of equal non-empty per-frame labels.
+
+    :param take: name of the take, copied into each :class:`Gesture`.
+    :param frame_labels: sequence (T,) of str, ``''`` for frames outside any gesture.
+
+    :return: list of :class:`Gesture`, in time order.
+
+    """
+    gestures = []
+    start = None
+    previous = ''
+    for index, label in enumerate(list(frame_labels) + ['']):
+        label = str(label)
+        if label != previous:
+            if previous:
+                gestures.append(Gesture(take, previous, start, index))
+            start = index
+            previous = label
+    return gestures
+
+
+def decide_class(source_labels, classes):
+    """
+    Return the class holding most of ``source_labels`` (``''`` abstains), or ``''``.
+
+    :param source_labels: sequence (n,) of str, the class of the output's source per frame.
+    :param classes: list of the known class names; labels outside it abstain.
+
+    :return: the winning class name, ``''`` when every frame abstains.
+
+    """
+    counts = np.zeros(len(classes), dtype=np.int64)
+    index = {name: i for i, name in enumerate(classes)}
+    for label in source_labels:
+        i = index.get(str(label))
+        if i is not None:
+            counts[i] += 1
+    if counts.sum() == 0:
+        return ''
+    return classes[int(np.argmax(counts))]
+
+
+def confusion_matrix(true_labels, estimated_labels, classes):
+    """
+    Return the row-normalised confusion matrix and the unassigned share per true class.
+
+    :param true_labels: sequence (G,) of true class names, one per gesture.
+    :param estimated_labels: sequence (G,) of estimated class names, ``''`` when unassigned.
+    :param classes: list (C,) of class names, the row and column order.
+
+    :return: (rates (C, C) rows true class, columns estimated class, each row the share of that
+        class's gestures; unassigned (C,) share of each class's gestures left unassigned;
+        counts (C,) gestures per true class). Rows of a class with no gesture are zero.
+
+    """
+    if len(true_labels) != len(estimated_labels):
+        raise ValueError('true_labels has %d entries but estimated_labels has %d'
+                         % (len(true_labels), len(estimated_labels)))
+    index = {name: i for i, name in enumerate(classes)}
+    hits = np.zeros((len(classes), len(classes)))
+    unassigned = np.zeros(len(classes))
+    counts = np.zeros(len(classes), dtype=np.int64)
+    for true, estimated in zip(true_labels, estimated_labels):
+        if true not in index:
+            raise ValueError('true class %r is not one of %s' % (true, classes))
+        row = index[true]
+        counts[row] += 1
+        if estimated in index:
+            hits[row, index[estimated]] += 1
+        else:
+            unassigned[row] += 1
+    with np.errstate(invalid='ignore', divide='ignore'):
+        scale = np.where(counts > 0, 1.0 / np.maximum(counts, 1), 0.0)
+    return hits * scale[:, None], unassigned * scale, counts
+
+
+def estimation_rate(true_labels, estimated_labels):
+    """Return the share (0..1) of gestures whose estimated class equals the true one."""
+    if len(true_labels) == 0:
+        return float('nan')
+    hits = sum(1 for t, e in zip(true_labels, estimated_labels) if t == e)
+    return hits / len(true_labels)
+
+
+def per_frame_error_deg(estimated, truth):
+    """
+    Return the per-frame RMS finger angle error in degrees.
+
+    :param estimated: (T, n_finger) radians.
+    :param truth: (T, n_finger) radians.
+
+    :return: (T,) degrees; NaN on frames where either side has a non-finite angle.
+
+    """
+    estimated = np.asarray(estimated, dtype=float)
+    truth = np.asarray(truth, dtype=float)
+    if estimated.shape != truth.shape or estimated.ndim != 2:
+        raise ValueError('estimated %s and truth %s must both be (T, n_finger)'
+                         % (estimated.shape, truth.shape))
+    with np.errstate(invalid='ignore'):
+        return np.degrees(np.sqrt(np.mean((estimated - truth) ** 2, axis=1)))
+
+
+def error_summary_deg(frame_errors):
+    """Return (RMS, 95th percentile) in degrees of per-frame errors, ignoring NaN frames."""
+    frame_errors = np.asarray(frame_errors, dtype=float)
+    frame_errors = frame_errors[np.isfinite(frame_errors)]
+    if frame_errors.size == 0:
+        return float('nan'), float('nan')
+    return (float(np.sqrt(np.mean(frame_errors ** 2))),
+            float(np.percentile(frame_errors, 95)))
+
+
+def squared_jerk_sum(angles, frame_index, dt):
+    """
+    Return (sum of squared jerk, number of jerk samples) of a finger angle stream.
+
+    Jerk is the third finite difference divided by ``dt ** 3``, taken only over four
+    consecutive frames (``frame_index`` steps of one), so a dropped frame never reads as
+    a jump.
+
+    :param angles: (T, n_finger) radians.
+    :param frame_index: (T,) int, the source frame number of each row (gaps allowed).
+    :param dt: frame period in seconds.
+
+    :return: (float rad^2/s^6 summed over joints and samples, int number of samples).
+
+    """
+    angles = np.asarray(angles, dtype=float)
+    frame_index = np.asarray(frame_index)
+    if len(angles) < 4:
+        return 0.0, 0
+    jerk = (angles[3:] - 3 * angles[2:-1] + 3 * angles[1:-2] - angles[:-3]) / dt ** 3
+    consecutive = (frame_index[3:] - frame_index[:-3]) == 3
+    finite = np.all(np.isfinite(jerk), axis=1)
+    keep = consecutive & finite
+    return float(np.sum(jerk[keep] ** 2)), int(np.count_nonzero(keep) * angles.shape[1])
+
+
+def jerk_ratio(estimated, truth, frame_index, dt):
+    """
+    Return mean squared jerk of ``estimated`` over that of ``truth`` on the same frames.
+
+    1 means as smooth as the captured motion; above 1 jittery, below 1 over-smoothed.
+
+    :param estimated: (T, n_finger) radians.
+    :param truth: (T, n_finger) radians, same frames.
+    :param frame_index: (T,) int source frame numbers.
+    :param dt: frame period in seconds.
+
+    """
+    estimated_sum, _ = squared_jerk_sum(estimated, frame_index, dt)
+    truth_sum, _ = squared_jerk_sum(truth, frame_index, dt)
+    if truth_sum <= 0:
+        return float('nan')
+    return estimated_sum / truth_sum
+
+
+class MethodScore:
+    """Accumulates one method's outputs over many held-out takes and summarises them."""
+
+    def __init__(self, classes, dt):
+        """Start empty for ``classes`` (list of str) at frame period ``dt`` seconds."""
+        self.classes = list(classes)
+        self.dt = dt
+        self.true_labels = []
+        self.estimated_labels = []
+        self.frame_errors = []
+        self.jerk_estimated = 0.0
+        self.jerk_truth = 0.0
+        self.per_take = []
+
+    def add_take(self, take, estimated, truth, frame_index, source_labels, gestures):
+        """
+        Score one held-out take.
+
+        :param take: name of the take.
+        :param estimated: (T, n_finger) radians, the method's output per received frame.
+        :param truth: (T, n_finger) radians, ground truth on the same frames.
+        :param frame_index: (T,) int, source frame number of each row.
+        :param source_labels: (T,) str, class of the output's source per row ('' abstains).
+        :param gestures: list of :class:`Gesture` of this take (frame numbers of the source).
+
+        :return: dict, the take's row for the report.
+
+        """
+        frame_index = np.asarray(frame_index)
+        source_labels = np.asarray(source_labels, dtype=object)
+        errors = per_frame_error_deg(estimated, truth)
+        self.frame_errors.append(errors)
+        est_jerk, _ = squared_jerk_sum(estimated, frame_index, self.dt)
+        true_jerk, _ = squared_jerk_sum(truth, frame_index, self.dt)
+        self.jerk_estimated += est_jerk
+        self.jerk_truth += true_jerk
+        hits = 0
+        decided = []
+        for gesture in gestures:
+            inside = (frame_index >= gesture.start) & (frame_index < gesture.end)
+            estimated_class = decide_class(source_labels[inside], self.classes)
+            self.true_labels.append(gesture.label)
+            self.estimated_labels.append(estimated_class)
+            decided.append([gesture.label, estimated_class])
+            hits += estimated_class == gesture.label
+        rmse, p95 = error_summary_deg(errors)
+        row = {
+            'take': take,
+            'frames': int(len(frame_index)),
+            'gestures': len(gestures),
+            'correct': int(hits),
+            'estimation_rate': hits / len(gestures) if gestures else None,
+            'finger_rmse_deg': rmse,
+            'finger_p95_deg': p95,
+            'jerk_ratio': est_jerk / true_jerk if true_jerk > 0 else None,
+            'decisions': decided,
+        }
+        self.per_take.append(row)
+        return row
+
+    def summary(self, with_classes=True):
+        """
+        Return the report figures: rate, confusion, RMS/p95 degrees, jerk ratio, per take.
+
+        With ``with_classes`` False (a method that never names a class, e.g. the mean
+        pose) the rate and confusion are ``None``.
+        """
+        errors = (np.concatenate(self.frame_errors) if self.frame_errors
+                  else np.zeros(0))
+        rmse, p95 = error_summary_deg(errors)
+        result = {
+            'estimation_rate': None,
+            'confusion': None,
+            'unassigned': None,
+            'gestures_per_class': None,
+            'finger_rmse_deg': _finite_or_none(rmse),
+            'finger_p95_deg': _finite_or_none(p95),
+            'jerk_ratio': (self.jerk_estimated / self.jerk_truth
+                           if self.jerk_truth > 0 else None),
+            'per_take': self.per_take,
+        }
+        if with_classes:
+            rates, unassigned, counts = confusion_matrix(
+                self.true_labels, self.estimated_labels, self.classes)
+            result['estimation_rate'] = _finite_or_none(
+                estimation_rate(self.true_labels, self.estimated_labels))
+            result['confusion'] = rates.tolist()
+            result['unassigned'] = unassigned.tolist()
+            result['gestures_per_class'] = counts.tolist()
+        return result
+
+
+def _finite_or_none(value):
+    return float(value) if np.isfinite(value) else None

@@ -1,0 +1,93 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Scoring functions on hand-made inputs whose figures are known."""
+
+import numpy as np
+import pytest
+
+from finger_synth.evaluation import scoring
+
+
+def test_gestures_are_runs_of_equal_labels():
+    labels = ['', 'ok', 'ok', '', '', 'wipe', 'wipe', 'wipe', 'ok']
+    gestures = scoring.gestures_from_frame_labels('t', labels)
+    assert [(g.label, g.start, g.end) for g in gestures] == [
+        ('ok', 1, 3), ('wipe', 5, 8), ('ok', 8, 9)]
+
+
+def test_decision_is_majority_with_abstentions_and_first_class_on_ties():
+    classes = ['a', 'b', 'c']
+    assert scoring.decide_class(['', 'b', 'b', 'a', ''], classes) == 'b'
+    assert scoring.decide_class(['b', 'a'], classes) == 'a'
+    assert scoring.decide_class(['', 'zzz'], classes) == ''
+
+
+def test_confusion_rows_are_rates_and_unassigned_counted_apart():
+    classes = ['a', 'b']
+    rates, unassigned, counts = scoring.confusion_matrix(
+        ['a', 'a', 'a', 'a', 'b', 'b'], ['a', 'a', 'b', '', 'b', 'b'], classes)
+    np.testing.assert_allclose(rates, [[0.5, 0.25], [0.0, 1.0]])
+    np.testing.assert_allclose(unassigned, [0.25, 0.0])
+    assert counts.tolist() == [4, 2]
+    assert scoring.estimation_rate(['a', 'a', 'b'], ['a', '', 'a']) == pytest.approx(1 / 3)
+    with pytest.raises(ValueError, match='not one of'):
+        scoring.confusion_matrix(['x'], ['a'], classes)
+
+
+def test_error_in_degrees_matches_a_known_offset():
+    truth = np.zeros((10, 20))
+    estimated = np.full((10, 20), np.radians(3.0))
+    estimated[9] = np.radians(13.0)
+    errors = scoring.per_frame_error_deg(estimated, truth)
+    np.testing.assert_allclose(errors[:9], 3.0)
+    rmse, p95 = scoring.error_summary_deg(errors)
+    assert rmse == pytest.approx(np.sqrt((9 * 9 + 169) / 10))
+    assert 3.0 < p95 <= 13.0
+    with pytest.raises(ValueError, match='must both be'):
+        scoring.per_frame_error_deg(np.zeros((3, 2)), np.zeros((3, 3)))
+
+
+def test_jerk_ratio_sees_jitter_and_ignores_gaps():
+    rng = np.random.default_rng(0)
+    dt = 1 / 30
+    t = np.arange(120) * dt
+    truth = np.sin(2 * np.pi * 0.5 * t)[:, None] * np.ones((1, 20))
+    frames = np.arange(120)
+    assert scoring.jerk_ratio(truth, truth, frames, dt) == pytest.approx(1.0)
+    noisy = truth + rng.normal(0, 0.01, truth.shape)
+    assert scoring.jerk_ratio(noisy, truth, frames, dt) > 10
+    smooth = 0.5 * truth
+    assert scoring.jerk_ratio(smooth, truth, frames, dt) == pytest.approx(0.25)
+    # A jump across a dropped frame is not jerk: drop frames 50..59 and shift the output.
+    keep = (frames < 50) | (frames >= 60)
+    shifted = truth.copy()
+    shifted[60:] += 1.0
+    ratio = scoring.jerk_ratio(shifted[keep], truth[keep], frames[keep], dt)
+    assert ratio == pytest.approx(1.0)
+
+
+def test_method_score_accumulates_takes():
+    classes = ['a', 'b']
+    score = scoring.MethodScore(classes, 1 / 30)
+    truth = np.zeros((6, 20))
+    gestures = [scoring.Gesture('t', 'a', 0, 3), scoring.Gesture('t', 'b', 3, 6)]
+    row = score.add_take('t', truth + np.radians(2.0), truth, np.arange(6),
+                         ['a', 'a', 'b', 'a', 'a', ''], gestures)
+    assert row['correct'] == 1 and row['gestures'] == 2
+    summary = score.summary()
+    assert summary['estimation_rate'] == pytest.approx(0.5)
+    assert summary['confusion'] == [[1.0, 0.0], [1.0, 0.0]]
+    assert summary['finger_rmse_deg'] == pytest.approx(2.0)
+    assert score.summary(with_classes=False)['estimation_rate'] is None
