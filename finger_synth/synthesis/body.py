@@ -1,0 +1,238 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+One tracked body: its hands' feature streams and estimators, stamp checks and resets.
+
+A body sees its frames in stamp order. A frame whose stamp is not newer than the last one is
+dropped (a duplicate, or out of order), unless it jumps back by more than ``restart_jump``
+seconds: that is a bridge (or bag) restart, and the body starts over with fresh feature
+streams, estimators and output shapers. A forward gap longer than ``gap_reset`` (a body that
+was lost and came back) resets the streams and estimators too, because velocities across the
+gap mean nothing, but keeps the shapers so that the hands ease back from the fallback pose.
+"""
+
+import dataclasses
+import enum
+from typing import Any, NamedTuple
+
+from finger_synth.synthesis.easing import Mode, OutputShaper
+from finger_synth.synthesis.gathering import AssembledFrame
+
+import numpy as np
+
+# Errors an estimator or feature stream may raise on odd but well-formed input; the frame is
+# then treated as invalid instead of taking the node down.
+NUMERICAL_ERRORS = (ValueError, FloatingPointError, np.linalg.LinAlgError)
+
+
+class NoticeKind(str, enum.Enum):
+    """Things the synthesizer reports to its caller, to log (throttled) and count."""
+
+    NEW_BODY = 'new_body'
+    OUT_OF_ORDER = 'out_of_order'
+    DUPLICATE = 'duplicate'
+    RESTART = 'restart'
+    GAP_RESET = 'gap_reset'
+    INVALID = 'invalid'
+    LOST = 'lost'
+    DROPPED = 'dropped'
+    TOO_MANY_BODIES = 'too_many_bodies'
+    BAD_INPUT = 'bad_input'
+
+
+class Notice(NamedTuple):
+    """One report: what happened, to which body, at which stamp (ns), in words."""
+
+    kind: NoticeKind
+    body_id: int
+    stamp_ns: int
+    detail: str = ''
+
+
+@dataclasses.dataclass
+class HandResult:
+    """
+    One hand's published pose for one frame.
+
+    ``fingers`` (n_joints,) radians; ``mode`` where it came from; ``estimate`` the estimator's
+    EstimatorOutput for this frame (None on a lost-body fallback frame).
+    """
+
+    side: str
+    fingers: np.ndarray
+    mode: Mode
+    estimate: Any = None
+
+
+@dataclasses.dataclass
+class BodyResult:
+    """
+    Everything published for one body and one stamp.
+
+    ``names`` and ``positions`` (n,) radians are the JointState content (left hand first);
+    ``lost`` is True for a frame made up by the fallback while the body is not seen.
+    """
+
+    body_id: int
+    stamp_ns: int
+    names: list
+    positions: np.ndarray
+    hands: dict
+    lost: bool = False
+
+
+class HandPipeline:
+    """
+    Feature stream, estimator and output shaper of one hand.
+
+    ``stream`` has ``reset()`` and ``update(SensorFrame) -> (n_hand,)``; ``estimator`` has
+    ``reset()`` and ``filter(h) -> EstimatorOutput``; ``lower``/``upper`` (n_joints,) radians
+    clip the estimate (None: no clipping).
+    """
+
+    def __init__(self, side: str, stream, estimator, shaper: OutputShaper,
+                 joint_names: list, lower: np.ndarray | None = None,
+                 upper: np.ndarray | None = None):
+        self.side = side
+        self.stream = stream
+        self.estimator = estimator
+        self.shaper = shaper
+        self.joint_names = list(joint_names)
+        self.lower = lower
+        self.upper = upper
+
+    def reset(self, shaper: bool = True):
+        """Restart the stream and estimator (and the shaper unless ``shaper`` is False)."""
+        self.stream.reset()
+        self.estimator.reset()
+        if shaper:
+            self.shaper.reset()
+
+    def step(self, frame: AssembledFrame) -> tuple[HandResult, str]:
+        """Run one frame; returns the result and '' or a reason why the input was invalid."""
+        problem = ''
+        estimate = None
+        try:
+            features = self.stream.update(frame.frame)
+            estimate = self.estimator.filter(features)
+            fingers = self._clip(np.asarray(estimate.fingers, dtype=float))
+            valid = bool(estimate.valid)
+            if not valid:
+                problem = 'missing joints' if not frame.complete else 'non-finite features'
+        except NUMERICAL_ERRORS as error:
+            fingers = self.shaper.relaxed_pose
+            valid = False
+            problem = f'{type(error).__name__}: {error}'
+        pose, mode = self.shaper.update(fingers, valid, frame.stamp_ns * 1e-9)
+        return HandResult(self.side, pose, mode, estimate), problem
+
+    def fall_back(self, stamp_ns: int) -> HandResult:
+        """Fallback pose for a frame the body did not deliver."""
+        pose, mode = self.shaper.fall_back(stamp_ns * 1e-9)
+        return HandResult(self.side, pose, mode, None)
+
+    def _clip(self, fingers: np.ndarray) -> np.ndarray:
+        if self.lower is None:
+            return fingers
+        return np.clip(fingers, self.lower, self.upper)
+
+
+class BodySynthesizer:
+    """
+    All hands of one body, with the stamp checks that decide drop, reset or run.
+
+    Parameters
+    ----------
+    body_id : int
+    hands : dict of side -> HandPipeline
+        In publishing order (left before right).
+    restart_jump : float
+        A stamp this many seconds or more behind the last one means a restart.
+    gap_reset : float
+        A forward gap longer than this (s) resets streams and estimators.
+
+    """
+
+    def __init__(self, body_id: int, hands: dict, restart_jump: float = 1.0,
+                 gap_reset: float = 0.25):
+        self.body_id = body_id
+        self.hands = hands
+        self.restart_jump = restart_jump
+        self.gap_reset = gap_reset
+        self.last_stamp_ns = None  # newest stamp processed (input clock)
+        self.last_receive_ns = None  # node-clock time the newest frame arrived
+        self.lost = False
+
+    def names(self) -> list:
+        """Names of this body's JointState (left hand first, then right)."""
+        return [name for hand in self.hands.values() for name in hand.joint_names]
+
+    def process(self, frame: AssembledFrame, receive_ns: int
+                ) -> tuple[BodyResult | None, list]:
+        """Check the frame's stamp and run it; returns (result or None if dropped, notices)."""
+        notices = []
+        stamp = frame.stamp_ns
+        if self.last_stamp_ns is not None:
+            behind = (self.last_stamp_ns - stamp) * 1e-9
+            if behind >= self.restart_jump:
+                notices.append(Notice(NoticeKind.RESTART, self.body_id, stamp,
+                                      f'stamp jumped back {behind:.3f} s: estimators reset'))
+                self.reset()
+            elif stamp == self.last_stamp_ns:
+                return None, [Notice(NoticeKind.DUPLICATE, self.body_id, stamp,
+                                     'stamp already processed: frame dropped')]
+            elif behind > 0:
+                return None, [Notice(NoticeKind.OUT_OF_ORDER, self.body_id, stamp,
+                                     f'stamp {behind * 1e3:.1f} ms behind the last one: '
+                                     'frame dropped')]
+            elif -behind > self.gap_reset:
+                notices.append(Notice(NoticeKind.GAP_RESET, self.body_id, stamp,
+                                      f'{-behind:.3f} s since the last frame: '
+                                      'estimators reset'))
+                for hand in self.hands.values():
+                    hand.reset(shaper=False)
+        self.last_stamp_ns = stamp
+        self.last_receive_ns = receive_ns
+        self.lost = False
+        results = {}
+        for side, hand in self.hands.items():
+            result, problem = hand.step(frame)
+            results[side] = result
+            if problem:
+                notices.append(Notice(NoticeKind.INVALID, self.body_id, stamp,
+                                      f'{side} hand: {problem}: output {result.mode.value}'))
+        return self._result(stamp, results, lost=False), notices
+
+    def fall_back(self, receive_ns: int) -> BodyResult:
+        """
+        Fallback frame while the body is not seen, stamped on the input clock.
+
+        The stamp is the last input stamp plus the node-clock time since it arrived, so that
+        the shapers' time stays on one clock whatever clock the bridge stamps with.
+        """
+        self.lost = True
+        stamp = self.last_stamp_ns + (receive_ns - self.last_receive_ns)
+        results = {side: hand.fall_back(stamp) for side, hand in self.hands.items()}
+        return self._result(stamp, results, lost=True)
+
+    def reset(self):
+        """Start over: fresh streams, estimators and shapers, no stamp history."""
+        for hand in self.hands.values():
+            hand.reset()
+        self.last_stamp_ns = None
+
+    def _result(self, stamp: int, results: dict, lost: bool) -> BodyResult:
+        positions = np.concatenate([r.fingers for r in results.values()])
+        return BodyResult(self.body_id, stamp, self.names(), positions, results, lost)

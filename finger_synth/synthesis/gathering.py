@@ -1,0 +1,171 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Gather one body's joints for one sensor stamp out of a stream of TF transforms.
+
+The bridge publishes every tracked body as frames ``<prefix><snake_joint>_<body_id>`` under a
+sensor frame, one TFMessage per body and sensor frame. Other publishers share ``/tf`` (for
+example robot_state_publisher with the finger links), so anything that is not a body frame is
+ignored. A frame is complete as soon as the joints the hand features need are present; an
+incomplete one waits for the rest of its stamp and is handed on as it is when a newer stamp of
+the same body arrives or the body is flushed (it then yields NaN features and a held output).
+"""
+
+import dataclasses
+from typing import Iterable, NamedTuple
+
+from finger_synth.sensor.kinect import SensorFrame, SNAKE_NAMES
+from finger_synth.sensor.tf_layout import frame_from_transforms
+
+import numpy as np
+
+_SNAKE_SET = frozenset(SNAKE_NAMES)
+
+
+class StampedTransform(NamedTuple):
+    """
+    One transform out of a TFMessage, in the core's own types.
+
+    ``stamp_ns`` is the header stamp in integer nanoseconds (exact, so that the output can echo
+    it), ``translation`` is (3,) metres and ``rotation`` (4,) an (x, y, z, w) quaternion.
+    """
+
+    stamp_ns: int
+    parent: str
+    child: str
+    translation: np.ndarray
+    rotation: np.ndarray
+
+
+@dataclasses.dataclass
+class AssembledFrame:
+    """
+    One body's joints for one stamp, converted to a sensor frame.
+
+    ``frame`` is the SensorFrame (``time`` = stamp in seconds, absent joints NaN and
+    NOT_TRACKED); ``complete`` tells whether every required joint was present; ``joints`` is
+    the set of snake joint names that were.
+    """
+
+    body_id: int
+    stamp_ns: int
+    frame: SensorFrame
+    complete: bool
+    joints: frozenset
+
+
+def parse_body_frame(name: str, prefix: str = '') -> tuple[str, int] | None:
+    """
+    Split a TF frame name ``<prefix><snake_joint>_<body_id>`` into (snake_joint, body_id).
+
+    Returns None for any frame that is not a body joint (wrong prefix, unknown joint, no
+    integer id).
+    """
+    if not name.startswith(prefix):
+        return None
+    joint, sep, body = name[len(prefix):].rpartition('_')
+    if not sep or joint not in _SNAKE_SET or not body.isdigit():
+        return None
+    return joint, int(body)
+
+
+class FrameAssembler:
+    """
+    Collect body frames from TF messages and emit one AssembledFrame per body and stamp.
+
+    Parameters
+    ----------
+    sensor_frame : str
+        Frame the bridge publishes the skeleton under.
+    prefix : str
+        Prefix in front of every joint frame name ('' for the bridge's default naming).
+    required_joints : iterable of str
+        Snake joint names a frame needs before it counts as complete.
+    body_ids : iterable of int
+        Bodies to follow; empty follows every body that appears.
+
+    """
+
+    def __init__(self, sensor_frame: str = 'kinect_sensor', prefix: str = '',
+                 required_joints: Iterable[str] = (), body_ids: Iterable[int] = ()):
+        self.sensor_frame = sensor_frame
+        self.prefix = prefix
+        self.required_joints = frozenset(required_joints)
+        unknown = self.required_joints - _SNAKE_SET
+        if unknown:
+            raise ValueError(f'required_joints: unknown joint names {sorted(unknown)}')
+        self.body_ids = frozenset(int(b) for b in body_ids)
+        # body id -> (stamp_ns, {snake joint: StampedTransform})
+        self._pending: dict[int, tuple[int, dict[str, StampedTransform]]] = {}
+
+    def add(self, transforms: Iterable[StampedTransform]) -> list[AssembledFrame]:
+        """
+        Take the transforms of one TF message; return the frames that are now ready.
+
+        Frames come out in arrival order of their stamps per body; ordering checks (out of
+        order, restarts) belong to the caller.
+        """
+        groups: dict[tuple[int, int], dict[str, StampedTransform]] = {}
+        for transform in transforms:
+            parsed = parse_body_frame(transform.child, self.prefix)
+            if parsed is None:
+                continue
+            joint, body_id = parsed
+            if self.body_ids and body_id not in self.body_ids:
+                continue
+            groups.setdefault((body_id, int(transform.stamp_ns)), {})[joint] = transform
+        ready = []
+        for (body_id, stamp_ns), joints in groups.items():
+            pending = self._pending.get(body_id)
+            if pending is not None and pending[0] != stamp_ns:
+                ready.append(self._assemble(body_id, *self._pending.pop(body_id)))
+                pending = None
+            if pending is None:
+                pending = (stamp_ns, {})
+                self._pending[body_id] = pending
+            pending[1].update(joints)
+            if self.required_joints <= pending[1].keys():
+                ready.append(self._assemble(body_id, *self._pending.pop(body_id)))
+        return ready
+
+    def flush(self, body_id: int) -> list[AssembledFrame]:
+        """Emit the body's waiting incomplete frame, if any (call when the body goes quiet)."""
+        pending = self._pending.pop(body_id, None)
+        return [] if pending is None else [self._assemble(body_id, *pending)]
+
+    def pending_stamp(self, body_id: int) -> int | None:
+        """Stamp (ns) of the body's waiting incomplete frame, or None."""
+        pending = self._pending.get(body_id)
+        return None if pending is None else pending[0]
+
+    def _assemble(self, body_id: int, stamp_ns: int,
+                  joints: dict[str, StampedTransform]) -> AssembledFrame:
+        plain = [(self._strip(t.parent), self._strip(t.child),
+                  np.asarray(t.translation, dtype=float), np.asarray(t.rotation, dtype=float))
+                 for t in joints.values()]
+        frame = frame_from_transforms(plain, body_id, self.sensor_frame)
+        frame = dataclasses.replace(frame, time=stamp_ns * 1e-9, body_id=body_id)
+        return AssembledFrame(body_id=body_id, stamp_ns=stamp_ns, frame=frame,
+                              complete=self.required_joints <= joints.keys(),
+                              joints=frozenset(joints))
+
+    def _strip(self, name: str) -> str:
+        if self.prefix and parse_body_frame(name, self.prefix) is not None:
+            return name[len(self.prefix):]
+        return name
+
+    def pending_bodies(self) -> list:
+        """Ids of bodies with a waiting incomplete frame."""
+        return list(self._pending)

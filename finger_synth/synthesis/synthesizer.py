@@ -1,0 +1,234 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Many bodies at once: TF in, one BodyResult per body and input frame out.
+
+FingerSynthesizer is the whole node without ROS. ``process`` takes the transforms of one TF
+message and the node-clock time it arrived; ``tick`` is called periodically and handles bodies
+that went quiet (their waiting incomplete frame, then fallback frames, then dropping them).
+One estimator set per body is created when the body first appears, up to ``max_bodies``.
+"""
+
+import dataclasses
+from typing import Iterable
+
+from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
+from finger_synth.motion.finger_angles import joint_names as default_joint_names
+from finger_synth.synthesis.body import (BodyResult, BodySynthesizer, HandPipeline, Notice,
+                                         NoticeKind)
+from finger_synth.synthesis.easing import OutputShaper, ShaperConfig
+from finger_synth.synthesis.gathering import FrameAssembler, StampedTransform
+
+import numpy as np
+
+SIDES = ('left', 'right')
+HANDS_CHOICES = {'left': ('left',), 'right': ('right',), 'both': SIDES}
+# Joints every hand feature is built from (the root, and the arm chain of that side).
+ARM_JOINTS = ('shoulder', 'elbow', 'wrist')
+ROOT_JOINT = 'spine_base'
+
+
+def required_joints(sides: Iterable[str]) -> frozenset:
+    """Snake joint names a frame needs for the hand features of ``sides`` (frame complete)."""
+    names = {ROOT_JOINT}
+    for side in sides:
+        names.update(f'{joint}_{side}' for joint in ARM_JOINTS)
+    return frozenset(names)
+
+
+@dataclasses.dataclass
+class SynthesisConfig:
+    """
+    Node behaviour that is not the model; every field is a node parameter of the same name.
+
+    Times in seconds. ``body_ids`` empty follows every body; ``joint_limits`` maps a joint name
+    to (lower, upper) radians and clips the estimates (empty: no clipping).
+    """
+
+    hands: str = 'both'
+    body_ids: tuple = ()
+    max_bodies: int = 6
+    sensor_frame: str = 'kinect_sensor'
+    frame_prefix: str = ''
+    estimator_output: str = 'likeliest'
+    shaper: ShaperConfig = dataclasses.field(default_factory=ShaperConfig)
+    incomplete_wait: float = 0.05
+    lost_timeout: float = 0.25
+    drop_timeout: float = 3.0
+    restart_jump: float = 1.0
+    joint_limits: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.hands not in HANDS_CHOICES:
+            raise ValueError(f"hands must be one of {sorted(HANDS_CHOICES)}, got '{self.hands}'")
+        if self.estimator_output not in ('likeliest', 'mixture'):
+            raise ValueError("estimator_output must be 'likeliest' or 'mixture', got "
+                             f"'{self.estimator_output}'")
+        for name in ('incomplete_wait', 'lost_timeout', 'drop_timeout', 'restart_jump'):
+            if not getattr(self, name) > 0:
+                raise ValueError(f'{name} must be > 0 s, got {getattr(self, name)!r}')
+        if self.drop_timeout < self.lost_timeout:
+            raise ValueError(f'drop_timeout ({self.drop_timeout} s) must not be shorter than '
+                             f'lost_timeout ({self.lost_timeout} s)')
+        if self.max_bodies < 1:
+            raise ValueError(f'max_bodies must be >= 1, got {self.max_bodies}')
+        self.body_ids = tuple(int(b) for b in self.body_ids)
+
+    @property
+    def sides(self) -> tuple:
+        """Hands to synthesise, in publishing order."""
+        return HANDS_CHOICES[self.hands]
+
+
+@dataclasses.dataclass
+class Step:
+    """What one call produced: results to publish (in order) and notices to log."""
+
+    results: list = dataclasses.field(default_factory=list)
+    notices: list = dataclasses.field(default_factory=list)
+
+
+def relaxed_pose(hhmm, n_joints: int) -> np.ndarray:
+    """
+    Pose the EASE fallback heads for: the mean over the model's states of the finger means.
+
+    Returns (n_joints,) radians; zeros if the model has no fitted means.
+    """
+    means = getattr(hhmm, 'means_', None)
+    if means is None or np.ndim(means) != 2 or means.shape[1] < n_joints:
+        return np.zeros(n_joints)
+    return np.asarray(means, dtype=float)[:, -n_joints:].mean(axis=0)
+
+
+class FingerSynthesizer:
+    """
+    Finger poses for every tracked body from TF transforms, with a FingerModel.
+
+    Parameters
+    ----------
+    model : FingerModel
+        Must hold an HHMM for every side in ``config.hands``.
+    config : SynthesisConfig
+
+    """
+
+    def __init__(self, model, config: SynthesisConfig | None = None):
+        self.model = model
+        self.config = config or SynthesisConfig()
+        missing = [side for side in self.config.sides if side not in model.hands]
+        if missing:
+            raise ValueError(f'hands={self.config.hands!r} but the model has no '
+                             f'{" and ".join(missing)} hand (it has {sorted(model.hands)})')
+        self.feature_spec = HandFeatureSpec.from_dict(model.feature_spec)
+        self.assembler = FrameAssembler(self.config.sensor_frame, self.config.frame_prefix,
+                                        required_joints(self.config.sides),
+                                        self.config.body_ids)
+        self.bodies: dict[int, BodySynthesizer] = {}
+        self._pending_since: dict[int, int] = {}
+
+    def joint_names(self, side: str) -> list:
+        """URDF joint names of one hand, in output order."""
+        names = getattr(self.model, 'joint_names', None) or {}
+        return list(names.get(side) or default_joint_names(side))
+
+    def process(self, transforms: Iterable[StampedTransform], receive_ns: int) -> Step:
+        """Take one TF message's transforms, arrived at node-clock ``receive_ns``."""
+        step = Step()
+        try:
+            frames = self.assembler.add(transforms)
+        except ValueError as error:
+            step.notices.append(Notice(NoticeKind.BAD_INPUT, -1, receive_ns, str(error)))
+            return step
+        for body_id in {f.body_id for f in frames}:
+            self._pending_since.pop(body_id, None)
+        for frame in frames:
+            self._run(frame, receive_ns, step)
+        for body_id in self.assembler.pending_bodies():
+            self._pending_since.setdefault(body_id, receive_ns)
+        return step
+
+    def tick(self, now_ns: int) -> Step:
+        """Handle quiet bodies at node-clock ``now_ns``: flush, fall back, drop."""
+        step = Step()
+        for body_id, since in list(self._pending_since.items()):
+            if (now_ns - since) * 1e-9 >= self.config.incomplete_wait:
+                del self._pending_since[body_id]
+                try:
+                    frames = self.assembler.flush(body_id)
+                except ValueError as error:
+                    step.notices.append(Notice(NoticeKind.BAD_INPUT, body_id, now_ns,
+                                               str(error)))
+                    continue
+                for frame in frames:
+                    self._run(frame, since, step)
+        for body_id, body in list(self.bodies.items()):
+            quiet = (now_ns - body.last_receive_ns) * 1e-9
+            if quiet >= self.config.drop_timeout:
+                del self.bodies[body_id]
+                step.notices.append(Notice(NoticeKind.DROPPED, body_id, now_ns,
+                                           f'not seen for {quiet:.2f} s: estimators dropped'))
+            elif quiet >= self.config.lost_timeout:
+                if not body.lost:
+                    policy = self.config.shaper.fallback.value
+                    step.notices.append(Notice(NoticeKind.LOST, body_id, now_ns,
+                                               f'not seen for {quiet:.2f} s: fallback {policy}'))
+                step.results.append(body.fall_back(now_ns))
+        return step
+
+    def _run(self, frame, receive_ns: int, step: Step):
+        body = self.bodies.get(frame.body_id)
+        if body is None:
+            if len(self.bodies) >= self.config.max_bodies:
+                step.notices.append(Notice(NoticeKind.TOO_MANY_BODIES, frame.body_id,
+                                           frame.stamp_ns,
+                                           f'already following {len(self.bodies)} bodies '
+                                           f'(max_bodies): body ignored'))
+                return
+            body = self._new_body(frame.body_id)
+            self.bodies[frame.body_id] = body
+            step.notices.append(Notice(NoticeKind.NEW_BODY, frame.body_id, frame.stamp_ns,
+                                       'estimators created'))
+        result, notices = body.process(frame, receive_ns)
+        step.notices.extend(notices)
+        if result is not None:
+            step.results.append(result)
+
+    def _new_body(self, body_id: int) -> BodySynthesizer:
+        hands = {side: self._new_hand(side) for side in self.config.sides}
+        return BodySynthesizer(body_id, hands, restart_jump=self.config.restart_jump,
+                               gap_reset=self.config.lost_timeout)
+
+    def _new_hand(self, side: str) -> HandPipeline:
+        names = self.joint_names(side)
+        lower = upper = None
+        limits = self.config.joint_limits
+        if limits:
+            lower = np.array([limits.get(n, (-np.inf, np.inf))[0] for n in names], dtype=float)
+            upper = np.array([limits.get(n, (-np.inf, np.inf))[1] for n in names], dtype=float)
+        relaxed = relaxed_pose(self.model.hands[side], len(names))
+        if lower is not None:
+            relaxed = np.clip(relaxed, lower, upper)
+        estimator = self.model.estimator(side, output=self.config.estimator_output)
+        stream = HandFeatureStream(side, self.feature_spec)
+        return HandPipeline(side, stream, estimator, OutputShaper(relaxed, self.config.shaper),
+                            names, lower, upper)
+
+
+def results_by_body(results: Iterable[BodyResult]) -> dict:
+    """Group results by body id (each list in publishing order); handy for tests and tools."""
+    grouped: dict[int, list] = {}
+    for result in results:
+        grouped.setdefault(result.body_id, []).append(result)
+    return grouped
