@@ -1,0 +1,320 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Clustering the segments of one phase (paper section 3.3).
+
+Two segments are compared by aligning them in time with dynamic time warping on the wrist
+trajectory (``dtaidistance.dtw_ndim``, its C implementation) and taking the RMS difference of
+the finger angles over the aligned frame pairs (:func:`finger_distance`; the paper's equation
+1 lost its square, this is the RMS it means).
+
+k-means needs vectors, so each segment becomes one: it is DTW-aligned on the wrist to a
+common reference segment (the phase's medoid under wrist DTW), its finger frames are averaged
+onto the reference's timeline and that timeline is resampled to ``length`` frames. The
+Euclidean distance between two such vectors, divided by ``sqrt(length * 20)``, is the RMS
+finger distance after alignment through the reference, so k-means (scikit-learn ``KMeans``,
+seeded) minimises the paper's distance. This was preferred over a medoid method on the full
+pairwise matrix because it is what the paper does (a centroid method), scikit-learn's
+k-means is well kept and fast, and it needs N alignments instead of N^2 / 2.
+
+k comes from the elbow of the explained variance ``1 - inertia(k) / inertia(1)`` over
+``k = 1 .. max_clusters`` (``kneed.KneeLocator``, concave increasing); where no knee exists
+(few segments, or a flat curve) the smallest k explaining ``fallback_variance`` is used. The
+representative of a cluster is the member whose vector is nearest the cluster centre.
+"""
+
+import dataclasses
+
+from dtaidistance import dtw_ndim
+from kneed import KneeLocator
+import numpy as np
+from sklearn.cluster import KMeans
+
+
+def align(wrist_a, wrist_b):
+    """
+    DTW warping path between two wrist trajectories.
+
+    Parameters
+    ----------
+    wrist_a : np.ndarray, shape (Na, 3)
+        First trajectory, arm lengths.
+    wrist_b : np.ndarray, shape (Nb, 3)
+        Second trajectory, arm lengths.
+
+    Returns
+    -------
+    np.ndarray, shape (L, 2) int
+        Monotone pairs (i into a, j into b) from (0, 0) to (Na - 1, Nb - 1).
+
+    """
+    a = np.ascontiguousarray(wrist_a, dtype=np.float64)
+    b = np.ascontiguousarray(wrist_b, dtype=np.float64)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or not len(a) or not len(b):
+        raise ValueError(f'align: expected two non-empty (N, D) arrays of one D, got '
+                         f'{a.shape} and {b.shape}')
+    if len(a) == 1 or len(b) == 1:
+        # dtaidistance wants two frames at least; one frame aligns to every frame.
+        return np.array([(i, j) for i in range(len(a)) for j in range(len(b))], int)
+    return np.asarray(dtw_ndim.warping_path(a, b, use_c=True), int)
+
+
+def finger_distance(fingers_a, fingers_b, path):
+    """
+    RMS finger-angle difference over the aligned frame pairs (paper equation 1).
+
+    Parameters
+    ----------
+    fingers_a : np.ndarray, shape (Na, D)
+        Radians.
+    fingers_b : np.ndarray, shape (Nb, D)
+        Radians.
+    path : np.ndarray, shape (L, 2) int
+        From :func:`align`.
+
+    Returns
+    -------
+    float
+        Radians.
+
+    """
+    diff = np.asarray(fingers_a)[path[:, 0]] - np.asarray(fingers_b)[path[:, 1]]
+    return float(np.sqrt(np.mean(diff * diff)))
+
+
+def _resample(frames, length):
+    """Linearly resample (N, D) frames to (length, D)."""
+    n = len(frames)
+    if n == length:
+        return frames
+    positions = np.linspace(0.0, n - 1, length)
+    return np.stack([np.interp(positions, np.arange(n), frames[:, k])
+                     for k in range(frames.shape[1])], axis=1)
+
+
+def aligned_vectors(wrists, fingers, reference, length=16):
+    """
+    One fixed-length vector per segment: fingers DTW-aligned onto a reference's timeline.
+
+    Parameters
+    ----------
+    wrists : list of np.ndarray, each (N_i, 3)
+        Wrist trajectories, arm lengths.
+    fingers : list of np.ndarray, each (N_i, D)
+        Finger angles, radians.
+    reference : int
+        Index of the reference segment.
+    length : int
+        Frames of the resampled timeline.
+
+    Returns
+    -------
+    np.ndarray, shape (len(wrists), length * D)
+
+    """
+    ref = wrists[reference]
+    out = []
+    for wrist, finger in zip(wrists, fingers):
+        path = align(ref, wrist)
+        sums = np.zeros((len(ref), finger.shape[1]))
+        counts = np.zeros(len(ref))
+        np.add.at(sums, path[:, 0], finger[path[:, 1]])
+        np.add.at(counts, path[:, 0], 1.0)
+        out.append(_resample(sums / counts[:, None], length).ravel())
+    return np.asarray(out)
+
+
+def wrist_medoid(wrists):
+    """Index of the trajectory with the least summed DTW distance to the others."""
+    if len(wrists) <= 2:
+        return 0
+    series = [np.ascontiguousarray(w, dtype=np.float64) for w in wrists]
+    matrix = dtw_ndim.distance_matrix_fast(series)
+    matrix = np.where(np.isfinite(matrix), matrix, 0.0)
+    matrix = np.maximum(matrix, matrix.T)
+    return int(np.argmin(matrix.sum(axis=1)))
+
+
+@dataclasses.dataclass
+class PhaseClustering:
+    """
+    The clusters of one phase.
+
+    Attributes
+    ----------
+    labels : np.ndarray, shape (N,) int
+        Cluster of each segment, 0..k-1.
+    representatives : np.ndarray, shape (k,) int
+        Segment index of each cluster's representative.
+    explained_variance : np.ndarray, shape (K,)
+        Explained variance for k = 1..K tried.
+    n_clusters : int
+
+    """
+
+    labels: np.ndarray
+    representatives: np.ndarray
+    explained_variance: np.ndarray
+    n_clusters: int
+
+
+def choose_k(explained_variance, fallback_variance=0.8):
+    """
+    Choose k at the elbow of the explained-variance curve (k = 1 .. len(curve)).
+
+    Parameters
+    ----------
+    explained_variance : np.ndarray, shape (K,)
+        Non-decreasing values in [0, 1], first 0.
+    fallback_variance : float
+        Used when no knee is found: the smallest k reaching this share.
+
+    Returns
+    -------
+    int
+
+    """
+    ev = np.asarray(explained_variance, float)
+    ks = np.arange(1, len(ev) + 1)
+    if len(ev) >= 3 and ev[-1] > 1e-9:
+        knee = KneeLocator(ks, ev, curve='concave', direction='increasing').knee
+        if knee is not None:
+            return int(knee)
+    if len(ev) == 0:
+        return 1
+    reached = np.flatnonzero(ev >= fallback_variance * max(ev[-1], 1e-12))
+    return int(ks[reached[0]]) if len(reached) else int(ks[-1])
+
+
+def cluster_phase(wrists, fingers, max_clusters=12, length=16, seed=0,
+                  fallback_variance=0.8, n_init=4):
+    """
+    Cluster the segments of one phase.
+
+    Parameters
+    ----------
+    wrists : list of np.ndarray, each (N_i, 3)
+        Wrist trajectories of the segments, arm lengths.
+    fingers : list of np.ndarray, each (N_i, D)
+        Finger angles of the segments, radians.
+    max_clusters : int
+        Largest k tried.
+    length : int
+        Frames of the resampled aligned timeline.
+    seed : int
+        Seed of k-means.
+    fallback_variance : float
+        See :func:`choose_k`.
+    n_init : int
+        k-means restarts.
+
+    Returns
+    -------
+    PhaseClustering
+
+    """
+    n = len(wrists)
+    if n != len(fingers):
+        raise ValueError(f'cluster_phase: {n} wrist trajectories but {len(fingers)} finger '
+                         f'sequences')
+    if n == 0:
+        return PhaseClustering(np.zeros(0, int), np.zeros(0, int), np.zeros(0), 0)
+    for i, (w, f) in enumerate(zip(wrists, fingers)):
+        if len(w) != len(f) or len(w) == 0:
+            raise ValueError(f'cluster_phase: segment {i} has {len(w)} wrist and {len(f)} '
+                             f'finger frames')
+    vectors = aligned_vectors(wrists, fingers, wrist_medoid(wrists), length)
+    total = float(((vectors - vectors.mean(axis=0)) ** 2).sum())
+    k_max = min(max_clusters, n)
+    fits = []
+    explained = []
+    for k in range(1, k_max + 1):
+        model = KMeans(n_clusters=k, n_init=n_init, random_state=seed).fit(vectors)
+        fits.append(model)
+        explained.append(1.0 - model.inertia_ / total if total > 0 else 1.0)
+        if model.inertia_ <= 1e-12 * max(total, 1.0):
+            # Every segment sits on a centre: more clusters cannot explain more.
+            break
+    explained = np.maximum.accumulate(np.asarray(explained))
+    explained[0] = 0.0
+    k = choose_k(explained, fallback_variance) if total > 0 else 1
+    model = fits[k - 1]
+    labels = model.labels_.astype(int)
+    # k-means may leave a cluster empty on degenerate data: relabel to 0..k'-1.
+    used, labels = np.unique(labels, return_inverse=True)
+    representatives = []
+    for c, centre_index in enumerate(used):
+        members = np.flatnonzero(labels == c)
+        gaps = ((vectors[members] - model.cluster_centers_[centre_index]) ** 2).sum(axis=1)
+        representatives.append(int(members[np.argmin(gaps)]))
+    return PhaseClustering(labels, np.asarray(representatives, int), explained, len(used))
+
+
+def chain_samples(representative, members, hands, fingers, wrists, member_fingers='own'):
+    """
+    Per frame of the representative, the [h, f] samples that train its HMM state.
+
+    Parameters
+    ----------
+    representative : int
+        Segment index of the representative.
+    members : sequence of int
+        Segment indices of the cluster (the representative included).
+    hands : list of np.ndarray, each (N_i, Dh)
+        Hand features per segment.
+    fingers : list of np.ndarray, each (N_i, Df)
+        Finger angles per segment, radians.
+    wrists : list of np.ndarray, each (N_i, 3)
+        Wrist trajectories per segment (the alignment signal).
+    member_fingers : str
+        ``'own'``: a member's aligned frame contributes its own fingers; ``'representative'``:
+        it contributes the representative's fingers of that state (the paper's "many hand
+        inputs to a single finger output").
+
+    Returns
+    -------
+    list of np.ndarray
+        One (n_j, Dh + Df) array per frame of the representative: its own frame first, then
+        the aligned frames of every other member (rows with NaN dropped).
+
+    """
+    if member_fingers not in ('own', 'representative'):
+        raise ValueError(f"member_fingers must be 'own' or 'representative', got "
+                         f'{member_fingers!r}')
+    ref_h = hands[representative]
+    ref_f = fingers[representative]
+    rows = [[np.concatenate([ref_h[i], ref_f[i]])] for i in range(len(ref_h))]
+    for m in members:
+        if m == representative:
+            continue
+        path = align(wrists[representative], wrists[m])
+        f_source = fingers[m][path[:, 1]] if member_fingers == 'own' else ref_f[path[:, 0]]
+        stacked = np.concatenate([hands[m][path[:, 1]], f_source], axis=1)
+        for (i, _), row in zip(path, stacked):
+            if np.all(np.isfinite(row)):
+                rows[i].append(row)
+    return [np.asarray(r) for r in rows]
+
+
+def majority_label(labels):
+    """Most common non-empty label ('' when none; ties go to the alphabetically first)."""
+    counts = {}
+    for label in labels:
+        if label:
+            counts[label] = counts.get(label, 0) + 1
+    if not counts:
+        return ''
+    best = max(counts.values())
+    return min(label for label, count in counts.items() if count == best)

@@ -1,0 +1,552 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Hand features h_t from a sensor-layout skeleton, batch and streaming (paper section 3.4).
+
+The one function that makes training and runtime agree: both compute ``h_t`` here, from a
+Kinect v2 layout skeleton (training projects mocap onto it first, runtime receives it from the
+bridge). Only joint *positions* are used, so a source without joint orientations works too.
+
+Root frame. Every vector is expressed in a body frame built from positions alone: origin at
+SpineBase, ``z`` up along SpineBase -> SpineShoulder, ``y`` to the body's left (ShoulderRight
+-> ShoulderLeft, or HipRight -> HipLeft with ``root_lateral='hips'``, made orthogonal to
+``z``), ``x = y cross z`` forward. Shoulders are the default because legs are optional in
+the projection (and often untracked by a seated or close sensor). Features are therefore
+independent of where the body stands and which way it faces, and of the sensor's coordinate
+convention.
+
+Body size. Positions and velocities are divided by the arm length (shoulder -> elbow ->
+wrist), measured on the skeleton itself as the running mean over the valid frames seen since
+the last reset, so a tall and a short performer give comparable numbers without calibration.
+
+Mirroring. With ``mirror_left=True`` (default) the left hand's vectors have their lateral
+(``y``) component negated, so a left-arm feature means the same thing as the right-arm one
+(positive ``y`` = away from the body). Each hand still gets its own model.
+
+The feature groups, in this order (names for each column from :meth:`HandFeatureSpec.names`):
+
+======================  ===  ==============================================================
+group                   dim  meaning (root frame; lengths in arm lengths, time in seconds)
+======================  ===  ==============================================================
+``upper_arm``           3    unit direction shoulder -> elbow ("shoulder orientation")
+``forearm``             3    unit direction elbow -> wrist ("elbow orientation")
+``hand``                3    unit direction wrist -> hand ("wrist orientation")
+``thumb``               3    (optional) unit direction wrist -> thumb (the wrist's twist)
+``shoulder_velocity``   3    velocity of the shoulder relative to the root, arm lengths / s
+``elbow_velocity``      3    velocity of the elbow relative to the root, arm lengths / s
+``wrist_velocity``      3    velocity of the wrist relative to the root, arm lengths / s
+``delta_d``             1    rate of change of the wrist distance from rest, arm lengths / s
+``delta_v``             1    rate of change of the wrist speed, arm lengths / s^2
+``wrist_position``      3    (optional) wrist relative to the shoulder, arm lengths
+``distance``            1    (optional) wrist distance from the rest position, arm lengths
+======================  ===  ==============================================================
+
+Bone directions are the continuous representation of the swing of each joint's orientation
+(no wrap-around, no quaternion sign ambiguity) and survive Kinect's unreliable joint
+orientations. ``delta_d`` and ``delta_v`` use the wrist relative to the shoulder, and the rest
+position ``rest_wrist`` stored in the spec (training sets it from the takes' quietest frames,
+see :func:`estimate_rest`), so runtime needs no calibration step. Both are divided by the
+frame interval so that a dropped frame does not change their scale.
+
+Each group is multiplied by its weight (``weights``, default 1); with full-covariance
+Gaussians a weight acts against the absolute regularisation, i.e. it says how much a group is
+trusted.
+
+Temporal rules, identical in batch and streaming: velocities are backward differences to the
+last valid frame divided by the true time step; when there is no previous valid frame, or it
+is older than ``max_gap`` seconds, or time did not advance, the history restarts (velocities
+and deltas are 0 for that frame; ``delta_v`` also 0 on the next). A frame where a needed joint
+is not tracked (or inferred, with ``accept_inferred=False``) or non-finite gives a NaN row
+and leaves the history untouched.
+"""
+
+import dataclasses
+
+from finger_synth.sensor import kinect
+import numpy as np
+
+SIDES = ('left', 'right')
+
+GROUP_SIZES = {
+    'upper_arm': 3,
+    'forearm': 3,
+    'hand': 3,
+    'thumb': 3,
+    'shoulder_velocity': 3,
+    'elbow_velocity': 3,
+    'wrist_velocity': 3,
+    'delta_d': 1,
+    'delta_v': 1,
+    'wrist_position': 3,
+    'distance': 1,
+}
+
+DEFAULT_GROUPS = ('upper_arm', 'forearm', 'hand', 'shoulder_velocity', 'elbow_velocity',
+                  'wrist_velocity', 'delta_d', 'delta_v')
+
+_ARM_JOINTS = {
+    side: tuple(kinect.JOINT_INDEX[name + suffix]
+                for name in ('Shoulder', 'Elbow', 'Wrist', 'Hand', 'Thumb'))
+    for side, suffix in (('left', 'Left'), ('right', 'Right'))
+}
+_SPINE_BASE = kinect.JOINT_INDEX['SpineBase']
+_SPINE_SHOULDER = kinect.JOINT_INDEX['SpineShoulder']
+_LATERAL = {
+    'hips': (kinect.JOINT_INDEX['HipLeft'], kinect.JOINT_INDEX['HipRight']),
+    'shoulders': (kinect.JOINT_INDEX['ShoulderLeft'], kinect.JOINT_INDEX['ShoulderRight']),
+}
+
+
+def _check_side(side):
+    if side not in SIDES:
+        raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+
+
+@dataclasses.dataclass
+class HandFeatureSpec:
+    """
+    What goes into h_t and how; stored in the model so runtime computes the same features.
+
+    Attributes
+    ----------
+    groups : tuple[str, ...]
+        Feature groups in column order (see the module docstring for the list).
+    weights : dict[str, float]
+        Multiplier per group (missing groups: 1.0).
+    rest_wrist : dict[str, list[float]]
+        Per side, the wrist rest position relative to the shoulder in the (mirrored) root
+        frame, arm lengths, shape (3,). Default: arm hanging straight down.
+    root_lateral : str
+        ``'shoulders'`` or ``'hips'``: the joint pair giving the root frame's left axis.
+    mirror_left : bool
+        Negate the lateral component of the left hand's vectors.
+    accept_inferred : bool
+        Use joints the sensor reports as INFERRED (else they count as missing).
+    max_gap : float
+        Seconds after which the velocity history restarts.
+    rate : float
+        Nominal sensor rate, Hz (documentation of the training rate; the true time steps are
+        used for differences).
+
+    """
+
+    groups: tuple = DEFAULT_GROUPS
+    weights: dict = dataclasses.field(default_factory=dict)
+    rest_wrist: dict = dataclasses.field(
+        default_factory=lambda: {side: [0.0, 0.0, -1.0] for side in SIDES})
+    root_lateral: str = 'shoulders'
+    mirror_left: bool = True
+    accept_inferred: bool = True
+    max_gap: float = 0.25
+    rate: float = 30.0
+
+    def __post_init__(self):
+        """Validate the fields; raise ValueError naming the bad one."""
+        self.groups = tuple(self.groups)
+        unknown = [g for g in self.groups if g not in GROUP_SIZES]
+        if unknown or not self.groups or len(set(self.groups)) != len(self.groups):
+            raise ValueError(f'HandFeatureSpec.groups: unknown, empty or repeated groups '
+                             f'{list(self.groups)!r}; known: {sorted(GROUP_SIZES)}')
+        self.weights = {str(k): float(v) for k, v in dict(self.weights).items()}
+        bad = [k for k, v in self.weights.items()
+               if k not in GROUP_SIZES or not np.isfinite(v) or v < 0]
+        if bad:
+            raise ValueError(f'HandFeatureSpec.weights: bad entries {bad!r} (known groups, '
+                             f'finite, >= 0)')
+        rest = {}
+        for side in SIDES:
+            value = np.asarray(dict(self.rest_wrist).get(side, [0.0, 0.0, -1.0]), float)
+            if value.shape != (3,) or not np.all(np.isfinite(value)):
+                raise ValueError(f'HandFeatureSpec.rest_wrist[{side!r}]: expected 3 finite '
+                                 f'numbers, got shape {value.shape}')
+            rest[side] = [float(x) for x in value]
+        self.rest_wrist = rest
+        if self.root_lateral not in _LATERAL:
+            raise ValueError(f'HandFeatureSpec.root_lateral: expected one of '
+                             f'{sorted(_LATERAL)}, got {self.root_lateral!r}')
+        if not (np.isfinite(self.max_gap) and self.max_gap > 0):
+            raise ValueError(f'HandFeatureSpec.max_gap: expected > 0 s, got {self.max_gap!r}')
+        if not (np.isfinite(self.rate) and self.rate > 0):
+            raise ValueError(f'HandFeatureSpec.rate: expected > 0 Hz, got {self.rate!r}')
+
+    @property
+    def n_features(self):
+        """Return the number of columns of h_t."""
+        return sum(GROUP_SIZES[g] for g in self.groups)
+
+    def names(self):
+        """Return one name per column of h_t, e.g. ``'forearm.x'``, ``'delta_d'``."""
+        out = []
+        for group in self.groups:
+            if GROUP_SIZES[group] == 1:
+                out.append(group)
+            else:
+                out.extend(f'{group}.{axis}' for axis in 'xyz')
+        return out
+
+    def weight_vector(self):
+        """Return the per-column weights, shape (n_features,)."""
+        return np.concatenate([np.full(GROUP_SIZES[g], self.weights.get(g, 1.0))
+                               for g in self.groups])
+
+    def to_dict(self):
+        """Return a JSON-able dict that :meth:`from_dict` turns back into an equal spec."""
+        out = dataclasses.asdict(self)
+        out['groups'] = list(self.groups)
+        return out
+
+    @classmethod
+    def from_dict(cls, data):
+        """Build a spec from :meth:`to_dict` output; ValueError on unknown or bad fields."""
+        if not isinstance(data, dict):
+            raise ValueError(f'HandFeatureSpec: expected a dict, got {type(data).__name__}')
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f'HandFeatureSpec: unknown fields {unknown}')
+        return cls(**data)
+
+
+def _normalise(v):
+    """Return unit vectors along the last axis (zero-length vectors give NaN)."""
+    norm = np.sqrt((v * v).sum(axis=-1, keepdims=True))
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return v / norm
+
+
+def _to_frame(axes, v):
+    """Express world vectors v (N, 3) in the frames whose world axes are axes (N, 3, 3)."""
+    # Elementwise sums, not matmul: the same arithmetic for one frame and for many, so the
+    # streaming and batch results are bit-identical.
+    return np.stack([(axes[:, k, :] * v).sum(axis=-1) for k in range(3)], axis=-1)
+
+
+def _geometry(positions, tracking, side, spec):
+    """
+    Per-frame, history-free part of the features.
+
+    Parameters
+    ----------
+    positions : np.ndarray, shape (N, 25, 3)
+        Kinect joint positions, metres (any fixed world frame).
+    tracking : np.ndarray, shape (N, 25)
+        Tracking states.
+    side : str
+        ``'left'`` or ``'right'``.
+    spec : HandFeatureSpec
+        Root frame, mirroring and tracking rules.
+
+    Returns
+    -------
+    dict of arrays: ``valid`` (N,) bool, ``joints`` (N, 3, 3) shoulder/elbow/wrist relative
+    to the root in the root frame (metres, mirrored), ``directions`` (N, 3 or 4, 3) upper
+    arm, forearm, hand (and thumb) unit vectors, ``arm_length`` (N,) metres.
+
+    """
+    shoulder, elbow, wrist, hand, thumb = _ARM_JOINTS[side]
+    lat_left, lat_right = _LATERAL[spec.root_lateral]
+    needed = [_SPINE_BASE, _SPINE_SHOULDER, lat_left, lat_right, shoulder, elbow, wrist, hand]
+    if 'thumb' in spec.groups:
+        needed.append(thumb)
+    p = positions[:, needed, :]
+    states = tracking[:, needed]
+    lowest = kinect.TrackingState.INFERRED if spec.accept_inferred \
+        else kinect.TrackingState.TRACKED
+    valid = np.all(states >= lowest, axis=1) & np.all(np.isfinite(p), axis=(1, 2))
+
+    up = _normalise(p[:, 1] - p[:, 0])
+    lateral = p[:, 2] - p[:, 3]
+    lateral = _normalise(lateral - (lateral * up).sum(axis=-1, keepdims=True) * up)
+    forward = np.cross(lateral, up)
+    axes = np.stack([forward, lateral, up], axis=1)
+
+    rel = np.stack([_to_frame(axes, p[:, k] - p[:, 0]) for k in range(4, len(needed))],
+                   axis=1)
+    if side == 'left' and spec.mirror_left:
+        rel = rel * np.array([1.0, -1.0, 1.0])
+    # upper arm, forearm, hand (and wrist -> thumb)
+    bones = rel[:, 1:4] - rel[:, 0:3]
+    if 'thumb' in spec.groups:
+        bones = np.concatenate([bones, rel[:, 4:5] - rel[:, 2:3]], axis=1)
+    directions = _normalise(bones)
+    lengths = np.sqrt((bones * bones).sum(axis=-1))
+    arm_length = lengths[:, 0] + lengths[:, 1]
+    valid &= np.all(np.isfinite(directions), axis=(1, 2)) & (arm_length > 1e-6)
+    return {'valid': valid, 'joints': rel[:, :3], 'directions': directions,
+            'arm_length': arm_length}
+
+
+class _History:
+    """The temporal state shared by the batch and streaming paths."""
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self):
+        self.length_sum = 0.0
+        self.length_count = 0
+        self.time = None
+        self.joints = None
+        self.distance = None
+        self.speed = None
+
+    def step(self, time, joints, directions, arm_length, rest, spec):
+        """One valid frame: return the unweighted feature row (n_features,)."""
+        self.length_sum += float(arm_length)
+        self.length_count += 1
+        scale = self.length_sum / self.length_count
+        joints = joints / scale
+        wrist = joints[2] - joints[0]
+        offset = wrist - rest
+        distance = float(np.sqrt((offset * offset).sum()))
+        restart = (self.time is None or not (time > self.time)
+                   or time - self.time > spec.max_gap)
+        if restart:
+            velocity = np.zeros((3, 3))
+            speed = None
+            delta_d = 0.0
+            delta_v = 0.0
+        else:
+            dt = time - self.time
+            velocity = (joints - self.joints) / dt
+            wrist_velocity = velocity[2] - velocity[0]
+            speed = float(np.sqrt((wrist_velocity * wrist_velocity).sum()))
+            delta_d = (distance - self.distance) / dt
+            delta_v = 0.0 if self.speed is None else (speed - self.speed) / dt
+        self.time = time
+        self.joints = joints
+        self.distance = distance
+        self.speed = speed
+        parts = {
+            'upper_arm': directions[0],
+            'forearm': directions[1],
+            'hand': directions[2],
+            'thumb': directions[-1],
+            'shoulder_velocity': velocity[0],
+            'elbow_velocity': velocity[1],
+            'wrist_velocity': velocity[2],
+            'delta_d': [delta_d],
+            'delta_v': [delta_v],
+            'wrist_position': wrist,
+            'distance': [distance],
+        }
+        return np.concatenate([np.asarray(parts[g], float) for g in spec.groups])
+
+
+def hand_features(skeleton, side, spec=None):
+    """
+    Compute h_t for every frame of a sensor skeleton (batch; same numbers as the stream).
+
+    Parameters
+    ----------
+    skeleton : SensorSkeleton
+        ``times (T,)`` seconds, ``positions (T, 25, 3)`` metres, ``tracking (T, 25)``.
+    side : str
+        ``'left'`` or ``'right'``.
+    spec : HandFeatureSpec, optional
+        Defaults to ``HandFeatureSpec()``.
+
+    Returns
+    -------
+    np.ndarray, shape (T, spec.n_features)
+        Weighted features; NaN rows where a needed joint is missing.
+
+    """
+    _check_side(side)
+    spec = HandFeatureSpec() if spec is None else spec
+    positions = np.asarray(skeleton.positions, float)
+    tracking = np.asarray(skeleton.tracking)
+    times = np.asarray(skeleton.times, float)
+    if positions.ndim != 3 or positions.shape[1:] != (len(kinect.JOINTS), 3):
+        raise ValueError(f'skeleton.positions: expected shape (T, 25, 3), got '
+                         f'{positions.shape}')
+    if tracking.shape != positions.shape[:2] or times.shape != positions.shape[:1]:
+        raise ValueError(f'skeleton: tracking {tracking.shape} and times {times.shape} do not '
+                         f'match positions {positions.shape}')
+    geometry = _geometry(positions, tracking, side, spec)
+    rest = np.asarray(spec.rest_wrist[side], float)
+    weights = spec.weight_vector()
+    out = np.full((len(times), spec.n_features), np.nan)
+    history = _History()
+    for t in np.flatnonzero(geometry['valid']):
+        row = history.step(float(times[t]), geometry['joints'][t], geometry['directions'][t],
+                           geometry['arm_length'][t], rest, spec)
+        out[t] = row * weights
+    return out
+
+
+class HandFeatureStream:
+    """
+    Streaming h_t: ``update(frame)`` gives exactly the row :func:`hand_features` gives.
+
+    Parameters
+    ----------
+    side : str
+        ``'left'`` or ``'right'``.
+    spec : HandFeatureSpec, optional
+        Defaults to ``HandFeatureSpec()``.
+    rate : float, optional
+        Accepted for interface symmetry; the frames' own times are used for differences.
+
+    """
+
+    def __init__(self, side, spec=None, rate=None):
+        """Create a stream with an empty history."""
+        _check_side(side)
+        self.side = side
+        self.spec = HandFeatureSpec() if spec is None else spec
+        self.rate = self.spec.rate if rate is None else float(rate)
+        self._rest = np.asarray(self.spec.rest_wrist[side], float)
+        self._weights = self.spec.weight_vector()
+        self._history = _History()
+
+    @property
+    def n_features(self):
+        """Return the number of columns of h_t."""
+        return self.spec.n_features
+
+    def reset(self):
+        """Forget the history (body size and velocities), e.g. when a new body appears."""
+        self._history.reset()
+
+    def update(self, frame):
+        """
+        Feed one SensorFrame; return h_t, shape (n_features,), NaN when a joint is missing.
+
+        The frame needs ``time`` (s), ``positions (25, 3)`` and ``tracking (25,)``.
+        """
+        positions = np.asarray(frame.positions, float)
+        tracking = np.asarray(frame.tracking)
+        if positions.shape != (len(kinect.JOINTS), 3) or tracking.shape != positions.shape[:1]:
+            raise ValueError(f'frame: expected positions (25, 3) and tracking (25,), got '
+                             f'{positions.shape} and {tracking.shape}')
+        geometry = _geometry(positions[None], tracking[None], self.side, self.spec)
+        if not geometry['valid'][0]:
+            return np.full(self.spec.n_features, np.nan)
+        row = self._history.step(float(frame.time), geometry['joints'][0],
+                                 geometry['directions'][0], geometry['arm_length'][0],
+                                 self._rest, self.spec)
+        return row * self._weights
+
+
+def wrist_trajectory(skeleton, side, spec=None):
+    """
+    Wrist relative to the shoulder in the root frame, offline, for segmentation and DTW.
+
+    Parameters
+    ----------
+    skeleton : SensorSkeleton
+        As for :func:`hand_features`.
+    side : str
+        ``'left'`` or ``'right'``.
+    spec : HandFeatureSpec, optional
+        Root frame and mirroring conventions.
+
+    Returns
+    -------
+    np.ndarray, shape (T, 3)
+        Arm lengths (the take's median arm length); frames with a missing joint are filled by
+        linear interpolation from their valid neighbours (ValueError if none is valid).
+
+    """
+    _check_side(side)
+    spec = HandFeatureSpec() if spec is None else spec
+    geometry = _geometry(np.asarray(skeleton.positions, float),
+                         np.asarray(skeleton.tracking), side, spec)
+    valid = geometry['valid']
+    if not np.any(valid):
+        raise ValueError(f'skeleton: no frame has every {side} arm joint tracked')
+    scale = float(np.median(geometry['arm_length'][valid]))
+    wrist = (geometry['joints'][:, 2] - geometry['joints'][:, 0]) / scale
+    frames = np.arange(len(wrist))
+    return np.stack([np.interp(frames, frames[valid], wrist[valid, k]) for k in range(3)],
+                    axis=1)
+
+
+def wrist_speed(wrist, times):
+    """
+    Wrist speed by central differences.
+
+    Parameters
+    ----------
+    wrist : np.ndarray, shape (T, 3)
+        Arm lengths.
+    times : np.ndarray, shape (T,)
+        Seconds, strictly increasing.
+
+    Returns
+    -------
+    np.ndarray, shape (T,)
+        Arm lengths per second.
+
+    """
+    times = np.asarray(times, float)
+    if len(times) < 2:
+        return np.zeros(len(times))
+    if np.any(np.diff(times) <= 0):
+        raise ValueError('skeleton.times: must be strictly increasing')
+    velocity = np.gradient(wrist, times, axis=0)
+    return np.sqrt((velocity * velocity).sum(axis=1))
+
+
+def estimate_rest(wrist, speed, quantile=0.1):
+    """
+    Rest position of the wrist: the median position over the take's quietest frames.
+
+    Parameters
+    ----------
+    wrist : np.ndarray, shape (T, 3)
+        Wrist relative to the shoulder, arm lengths.
+    speed : np.ndarray, shape (T,)
+        Wrist speed, arm lengths per second.
+    quantile : float
+        Share of the slowest frames used.
+
+    Returns
+    -------
+    np.ndarray, shape (3,)
+
+    """
+    threshold = np.quantile(speed, quantile)
+    return np.median(wrist[speed <= threshold], axis=0)
+
+
+def wrist_distance_speed(skeleton, side, spec=None, rest=None):
+    """
+    Wrist distance from rest d and wrist speed v of a take, the segmentation signals.
+
+    Parameters
+    ----------
+    skeleton : SensorSkeleton
+        The take at the sensor rate.
+    side : str
+        ``'left'`` or ``'right'``.
+    spec : HandFeatureSpec, optional
+        Root frame conventions.
+    rest : np.ndarray, shape (3,), optional
+        Rest position (arm lengths, relative to the shoulder); default: :func:`estimate_rest`
+        on this take.
+
+    Returns
+    -------
+    (d (T,), v (T,))
+        Arm lengths and arm lengths per second.
+
+    """
+    wrist = wrist_trajectory(skeleton, side, spec)
+    speed = wrist_speed(wrist, skeleton.times)
+    rest = estimate_rest(wrist, speed) if rest is None else np.asarray(rest, float)
+    offset = wrist - rest
+    return np.sqrt((offset * offset).sum(axis=1)), speed

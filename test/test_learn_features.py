@@ -1,0 +1,219 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Hand features: batch against streaming, invariances, missing joints, the spec."""
+
+import json
+
+from finger_synth.learn import features
+from finger_synth.learn.features import (hand_features, HandFeatureSpec, HandFeatureStream,
+                                         wrist_distance_speed)
+from finger_synth.sensor import kinect
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+J = kinect.JOINT_INDEX
+
+
+def make_body(n_frames, seed=0, size=1.0, fps=30.0):
+    """
+    Build a hand-made sensor skeleton: torso turning, both arms swinging (mirror-symmetric).
+
+    World: x forward, y left, z up; the body stands at (1, 2, 0) and yaws slowly.
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_frames) / fps
+    phase = rng.uniform(0, 2 * np.pi)
+    positions = np.full((n_frames, 25, 3), np.nan)
+    yaw = Rotation.from_euler('z', 0.3 * np.sin(0.5 * t)[:, None])
+    base = np.array([1.0, 2.0, 1.0])
+    local = {}
+    local['SpineBase'] = np.zeros((n_frames, 3))
+    local['SpineShoulder'] = np.tile([0.0, 0.0, 0.5], (n_frames, 1))
+    local['HipLeft'] = np.tile([0.0, 0.1, -0.05], (n_frames, 1))
+    local['HipRight'] = np.tile([0.0, -0.1, -0.05], (n_frames, 1))
+    swing = 0.8 * (1 - np.cos(2 * np.pi * 0.4 * t + phase))
+    bend = 0.3 + 0.6 * (1 - np.cos(2 * np.pi * 0.7 * t))
+    for side, sign in (('Left', 1.0), ('Right', -1.0)):
+        shoulder = np.tile([0.0, sign * 0.2, 0.5], (n_frames, 1))
+        upper = np.stack([np.sin(swing), sign * 0.1 * np.ones(n_frames), -np.cos(swing)], 1)
+        fore_angle = swing + bend
+        fore = np.stack([np.sin(fore_angle), sign * 0.05 * np.ones(n_frames),
+                         -np.cos(fore_angle)], 1)
+        elbow = shoulder + 0.3 * upper / np.linalg.norm(upper, axis=1, keepdims=True)
+        wrist = elbow + 0.27 * fore / np.linalg.norm(fore, axis=1, keepdims=True)
+        hand = wrist + 0.08 * fore / np.linalg.norm(fore, axis=1, keepdims=True)
+        thumb = wrist + np.array([0.03, sign * 0.03, 0.0])
+        for name, value in (('Shoulder', shoulder), ('Elbow', elbow), ('Wrist', wrist),
+                            ('Hand', hand), ('Thumb', thumb)):
+            local[name + side] = value
+    for name, value in local.items():
+        positions[:, J[name]] = base + size * yaw.apply(value)
+    tracking = np.where(np.isfinite(positions[..., 0]), kinect.TrackingState.TRACKED,
+                        kinect.TrackingState.NOT_TRACKED).astype(np.int8)
+    orientations = np.full((n_frames, 25, 4), np.nan)
+    return kinect.SensorSkeleton(t, positions, orientations, tracking)
+
+
+def _damage(skeleton, seed):
+    """Untrack a joint here and there, make one NaN, drop frames, mark some INFERRED."""
+    rng = np.random.default_rng(seed)
+    keep = np.sort(rng.choice(len(skeleton), size=len(skeleton) - 10, replace=False))
+    positions = skeleton.positions[keep].copy()
+    tracking = skeleton.tracking[keep].copy()
+    times = skeleton.times[keep].copy()
+    times[60:] += 0.5  # a gap longer than max_gap
+    for i in rng.choice(len(times), size=8, replace=False):
+        tracking[i, J['WristRight']] = kinect.TrackingState.NOT_TRACKED
+    for i in rng.choice(len(times), size=8, replace=False):
+        tracking[i, J['ElbowRight']] = kinect.TrackingState.INFERRED
+    positions[5, J['ShoulderLeft'], 1] = np.nan
+    return kinect.SensorSkeleton(times, positions, skeleton.orientations[keep], tracking)
+
+
+@pytest.mark.parametrize('side', ['left', 'right'])
+def test_stream_gives_the_batch_numbers_exactly(side):
+    skeleton = _damage(make_body(150, seed=1), seed=2)
+    spec = HandFeatureSpec(groups=features.DEFAULT_GROUPS + ('thumb', 'distance'),
+                           weights={'delta_v': 0.1})
+    batch = hand_features(skeleton, side, spec)
+    stream = HandFeatureStream(side, spec)
+    online = np.array([stream.update(skeleton.frame(i)) for i in range(len(skeleton))])
+    np.testing.assert_array_equal(online, batch)
+    assert np.isnan(batch).any(axis=1).sum() >= 1
+    stream.reset()
+    again = np.array([stream.update(skeleton.frame(i)) for i in range(len(skeleton))])
+    np.testing.assert_array_equal(again, batch)
+
+
+def test_missing_joint_gives_a_nan_row_and_keeps_the_history():
+    skeleton = make_body(40, seed=3)
+    tracking = skeleton.tracking.copy()
+    tracking[20, J['WristRight']] = kinect.TrackingState.NOT_TRACKED
+    damaged = kinect.SensorSkeleton(skeleton.times, skeleton.positions,
+                                    skeleton.orientations, tracking)
+    spec = HandFeatureSpec(groups=('wrist_velocity',))
+    clean = hand_features(skeleton, 'right', spec)
+    out = hand_features(damaged, 'right', spec)
+    assert np.all(np.isnan(out[20]))
+    assert np.all(np.isfinite(np.delete(out, 20, axis=0)))
+    # Frame 21 differences against frame 19 over two frame times: the mean of the two
+    # one-frame velocities, not a restart.
+    np.testing.assert_allclose(out[21], 0.5 * (clean[20] + clean[21]), atol=1e-3)
+    assert np.linalg.norm(out[21]) > 0.1
+    # The left arm does not need the right wrist.
+    assert np.all(np.isfinite(hand_features(damaged, 'left', spec)))
+
+
+def test_inferred_joints_can_be_refused():
+    skeleton = make_body(10, seed=4)
+    tracking = skeleton.tracking.copy()
+    tracking[3, J['ElbowLeft']] = kinect.TrackingState.INFERRED
+    damaged = kinect.SensorSkeleton(skeleton.times, skeleton.positions,
+                                    skeleton.orientations, tracking)
+    assert np.all(np.isfinite(hand_features(damaged, 'left', HandFeatureSpec())))
+    strict = hand_features(damaged, 'left', HandFeatureSpec(accept_inferred=False))
+    assert np.isnan(strict[3]).all() and np.isfinite(np.delete(strict, 3, axis=0)).all()
+
+
+def test_features_ignore_placement_heading_and_body_size():
+    skeleton = make_body(90, seed=5)
+    moved = make_body(90, seed=5, size=1.25)
+    turn = Rotation.from_euler('zyx', [1.2, 0.1, -0.2])
+    moved_positions = turn.apply(moved.positions.reshape(-1, 3)).reshape(moved.positions.shape)
+    moved = kinect.SensorSkeleton(moved.times, moved_positions + np.array([3.0, -1.0, 0.5]),
+                                  moved.orientations, moved.tracking)
+    spec = HandFeatureSpec(groups=features.DEFAULT_GROUPS + ('wrist_position', 'distance'))
+    for side in ('left', 'right'):
+        np.testing.assert_allclose(hand_features(moved, side, spec),
+                                   hand_features(skeleton, side, spec), atol=1e-9)
+
+
+def test_mirroring_makes_the_symmetric_arms_equal():
+    skeleton = make_body(60, seed=6)
+    left = hand_features(skeleton, 'left')
+    right = hand_features(skeleton, 'right')
+    np.testing.assert_allclose(left, right, atol=1e-12)
+    unmirrored = hand_features(skeleton, 'left', HandFeatureSpec(mirror_left=False))
+    names = HandFeatureSpec().names()
+    lateral = [i for i, name in enumerate(names) if name.endswith('.y')]
+    np.testing.assert_allclose(unmirrored[:, lateral], -right[:, lateral], atol=1e-12)
+
+
+def test_known_pose_directions_and_first_frame_velocity():
+    skeleton = make_body(5, seed=0)
+    positions = skeleton.positions.copy()
+    # Right arm straight down from the shoulder, hand continuing the forearm.
+    shoulder = positions[:, J['ShoulderRight']]
+    positions[:, J['ElbowRight']] = shoulder - [0, 0, 0.3]
+    positions[:, J['WristRight']] = shoulder - [0, 0, 0.55]
+    positions[:, J['HandRight']] = shoulder - [0, 0, 0.65]
+    straight = kinect.SensorSkeleton(skeleton.times, positions, skeleton.orientations,
+                                     skeleton.tracking)
+    spec = HandFeatureSpec()
+    out = hand_features(straight, 'right', spec)
+    names = spec.names()
+    down = np.array([0.0, 0.0, -1.0])
+    for k in range(len(out)):
+        for group in ('upper_arm', 'forearm', 'hand'):
+            cols = [names.index(f'{group}.{a}') for a in 'xyz']
+            # The body yawed, the arm did not: still straight down in the root frame.
+            np.testing.assert_allclose(out[k, cols], down, atol=1e-9)
+    velocity_cols = [i for i, n in enumerate(names) if 'velocity' in n or 'delta' in n]
+    np.testing.assert_array_equal(out[0, velocity_cols], 0.0)
+
+
+def test_weights_scale_their_columns():
+    skeleton = make_body(30, seed=7)
+    plain = hand_features(skeleton, 'right', HandFeatureSpec())
+    spec = HandFeatureSpec(weights={'forearm': 2.0, 'delta_v': 0.0})
+    weighted = hand_features(skeleton, 'right', spec)
+    names = spec.names()
+    for i, name in enumerate(names):
+        factor = 2.0 if name.startswith('forearm') else 0.0 if name == 'delta_v' else 1.0
+        np.testing.assert_allclose(weighted[:, i], factor * plain[:, i])
+
+
+def test_spec_round_trips_through_json_and_refuses_nonsense():
+    spec = HandFeatureSpec(groups=('forearm', 'delta_d'), weights={'forearm': 0.5},
+                           rest_wrist={'left': [0.1, 0.2, -0.9], 'right': [0, 0, -1]},
+                           root_lateral='hips', max_gap=0.5)
+    again = HandFeatureSpec.from_dict(json.loads(json.dumps(spec.to_dict())))
+    assert again == spec
+    assert again.n_features == 4 and again.names() == ['forearm.x', 'forearm.y', 'forearm.z',
+                                                       'delta_d']
+    for bad in ({'groups': ['elbows']}, {'weights': {'forearm': -1}},
+                {'rest_wrist': {'left': [1, 2]}}, {'root_lateral': 'knees'},
+                {'max_gap': 0}, {'colour': 'red'}):
+        with pytest.raises(ValueError):
+            HandFeatureSpec.from_dict(bad)
+    with pytest.raises(ValueError, match='side'):
+        hand_features(make_body(3), 'middle')
+
+
+def test_wrist_distance_speed_on_a_known_motion():
+    skeleton = make_body(120, seed=8)
+    d, v = wrist_distance_speed(skeleton, 'right')
+    assert d.shape == v.shape == (120,)
+    # Reference: wrist relative to shoulder, in arm lengths, numerically differentiated.
+    wrist = skeleton.positions[:, J['WristRight']] - skeleton.positions[:, J['ShoulderRight']]
+    arm = 0.57
+    expected = np.linalg.norm(np.gradient(wrist, skeleton.times, axis=0), axis=1) / arm
+    # The torso yaw adds a rotation of the whole arm the root frame removes: compare loosely.
+    assert np.corrcoef(v, expected)[0, 1] > 0.95
+    assert d.min() < 0.1 * d.max()
+    rest = np.array([0.0, 0.0, -1.0])
+    d_fixed, _ = wrist_distance_speed(skeleton, 'right', rest=rest)
+    assert not np.allclose(d_fixed, d)
