@@ -32,6 +32,7 @@ from finger_synth.sensor.tf_layout import frame_from_transforms
 import numpy as np
 
 _SNAKE_SET = frozenset(SNAKE_NAMES)
+_IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 class StampedTransform(NamedTuple):
@@ -79,6 +80,16 @@ def parse_body_frame(name: str, prefix: str = '') -> tuple[str, int] | None:
     if not sep or joint not in _SNAKE_SET or not body.isdigit():
         return None
     return joint, int(body)
+
+
+def _usable_rotation(rotation) -> np.ndarray:
+    # The hand features use positions only; a broken quaternion (NaN, zero) must not cost the
+    # frame its positions, so it becomes the identity, as for joints without an orientation.
+    rotation = np.asarray(rotation, dtype=float)
+    if rotation.shape != (4,) or not np.all(np.isfinite(rotation)) \
+            or np.linalg.norm(rotation) < 1e-9:
+        return _IDENTITY.copy()
+    return rotation
 
 
 class FrameAssembler:
@@ -152,19 +163,13 @@ class FrameAssembler:
 
     def _assemble(self, body_id: int, stamp_ns: int,
                   joints: dict[str, StampedTransform]) -> AssembledFrame:
-        plain = [(self._strip(t.parent), self._strip(t.child),
-                  np.asarray(t.translation, dtype=float), np.asarray(t.rotation, dtype=float))
-                 for t in joints.values()]
-        frame = frame_from_transforms(plain, body_id, self.sensor_frame)
-        frame = dataclasses.replace(frame, time=stamp_ns * 1e-9, body_id=body_id)
+        plain = [(t.parent, t.child, np.asarray(t.translation, dtype=float),
+                  _usable_rotation(t.rotation)) for t in joints.values()]
+        frame = frame_from_transforms(plain, body_id, self.sensor_frame, prefix=self.prefix,
+                                      time=stamp_ns * 1e-9)
         return AssembledFrame(body_id=body_id, stamp_ns=stamp_ns, frame=frame,
                               complete=self.required_joints <= joints.keys(),
                               joints=frozenset(joints))
-
-    def _strip(self, name: str) -> str:
-        if self.prefix and parse_body_frame(name, self.prefix) is not None:
-            return name[len(self.prefix):]
-        return name
 
     def pending_bodies(self) -> list:
         """Ids of bodies with a waiting incomplete frame."""

@@ -24,6 +24,7 @@ One estimator set per body is created when the body first appears, up to ``max_b
 import dataclasses
 from typing import Iterable
 
+from finger_synth.learn.estimator import OUTPUT_MODES
 from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
 from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.synthesis.body import (BodyResult, BodySynthesizer, HandPipeline, Notice,
@@ -35,14 +36,17 @@ import numpy as np
 
 SIDES = ('left', 'right')
 HANDS_CHOICES = {'left': ('left',), 'right': ('right',), 'both': SIDES}
-# Joints every hand feature is built from (the root, and the arm chain of that side).
-ARM_JOINTS = ('shoulder', 'elbow', 'wrist')
-ROOT_JOINT = 'spine_base'
+# Joints the hand features are built from (features.py): the root frame's spine and lateral
+# pair, and the arm chain of each side.
+ARM_JOINTS = ('shoulder', 'elbow', 'wrist', 'hand')
+ROOT_JOINTS = ('spine_base', 'spine_shoulder')
+LATERAL_JOINTS = {'hips': ('hip_left', 'hip_right'),
+                  'shoulders': ('shoulder_left', 'shoulder_right')}
 
 
-def required_joints(sides: Iterable[str]) -> frozenset:
+def required_joints(sides: Iterable[str], root_lateral: str = 'hips') -> frozenset:
     """Snake joint names a frame needs for the hand features of ``sides`` (frame complete)."""
-    names = {ROOT_JOINT}
+    names = set(ROOT_JOINTS) | set(LATERAL_JOINTS[root_lateral])
     for side in sides:
         names.update(f'{joint}_{side}' for joint in ARM_JOINTS)
     return frozenset(names)
@@ -63,6 +67,7 @@ class SynthesisConfig:
     sensor_frame: str = 'kinect_sensor'
     frame_prefix: str = ''
     estimator_output: str = 'likeliest'
+    switch_smoothing: float = 0.0
     shaper: ShaperConfig = dataclasses.field(default_factory=ShaperConfig)
     incomplete_wait: float = 0.05
     lost_timeout: float = 0.25
@@ -73,9 +78,11 @@ class SynthesisConfig:
     def __post_init__(self):
         if self.hands not in HANDS_CHOICES:
             raise ValueError(f"hands must be one of {sorted(HANDS_CHOICES)}, got '{self.hands}'")
-        if self.estimator_output not in ('likeliest', 'mixture'):
-            raise ValueError("estimator_output must be 'likeliest' or 'mixture', got "
+        if self.estimator_output not in OUTPUT_MODES:
+            raise ValueError(f'estimator_output must be one of {OUTPUT_MODES}, got '
                              f"'{self.estimator_output}'")
+        if not self.switch_smoothing >= 0:
+            raise ValueError(f'switch_smoothing must be >= 0 frames, got {self.switch_smoothing}')
         for name in ('incomplete_wait', 'lost_timeout', 'drop_timeout', 'restart_jump'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'{name} must be > 0 s, got {getattr(self, name)!r}')
@@ -133,7 +140,8 @@ class FingerSynthesizer:
                              f'{" and ".join(missing)} hand (it has {sorted(model.hands)})')
         self.feature_spec = HandFeatureSpec.from_dict(model.feature_spec)
         self.assembler = FrameAssembler(self.config.sensor_frame, self.config.frame_prefix,
-                                        required_joints(self.config.sides),
+                                        required_joints(self.config.sides,
+                                                        self.feature_spec.root_lateral),
                                         self.config.body_ids)
         self.bodies: dict[int, BodySynthesizer] = {}
         self._pending_since: dict[int, int] = {}
@@ -220,7 +228,8 @@ class FingerSynthesizer:
         relaxed = relaxed_pose(self.model.hands[side], len(names))
         if lower is not None:
             relaxed = np.clip(relaxed, lower, upper)
-        estimator = self.model.estimator(side, output=self.config.estimator_output)
+        estimator = self.model.estimator(side, output=self.config.estimator_output,
+                                         smoothing=self.config.switch_smoothing)
         stream = HandFeatureStream(side, self.feature_spec)
         return HandPipeline(side, stream, estimator, OutputShaper(relaxed, self.config.shaper),
                             names, lower, upper)
