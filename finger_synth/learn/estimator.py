@@ -1,0 +1,333 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Online finger estimation: the scaled forward recursion of a HierarchicalHMM (paper 5, A).
+
+Per frame: predict through the banded transitions, weight by the hand-marginal emissions,
+normalise (so the instant log-likelihood ``log p(h_t | h_1..t-1)`` is the log of the
+normaliser and an hour of input never under- or overflows), then read out the phase posterior
+(sum of alphas per phase), the likeliest phase, the likeliest sub-model within it, the progress
+within that sub-model and the finger output:
+
+* ``output='likeliest'``: paper eq. 9, alpha-weighted conditional means over the states of the
+  likeliest phase;
+* ``output='submodel'``: the same over the states of the likeliest sub-model only;
+* ``output='mixture'``: over all states.
+
+Pruning (documented thresholds): a state whose predicted probability is below
+``prune_threshold`` is skipped for the emission and set to zero (beam search; exact with 0);
+a state whose posterior is below ``output_threshold`` is left out of the finger output, which
+is renormalised over the rest (exact with 0). The mass left out of the output is at most
+``output_threshold`` times the number of states below it.
+
+Missing input: a frame with any NaN/inf feature makes a predict-only step (transition without
+emission); the finger output is held and flagged ``valid=False``. After more than ``max_gap``
+consecutive missing frames the recursion is dropped and the next valid frame restarts from the
+initial distribution.
+
+Smoothing (the paper's future work) adds no latency: on a switch of the likeliest sub-model (or
+a re-entry after a gap) the output keeps its previous trajectory (``y_{t-1}`` extrapolated by
+its last velocity) and the offset to the new target decays as a critically damped spring,
+``offset_k = offset_0 (1 + k / tau) exp(-k / tau)`` with ``tau = smoothing`` frames.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from finger_synth.learn.hhmm import N_PHASES
+
+OUTPUT_MODES = ('likeliest', 'submodel', 'mixture')
+
+
+@dataclass
+class EstimatorOutput:
+    """
+    What one call of :meth:`FingerEstimator.filter` returns.
+
+    Attributes
+    ----------
+    fingers
+        (F,) finger angles (radians).
+    phase_posterior
+        (5,) p(S_i | h_1..t).
+    phase
+        likeliest phase 0..4.
+    submodel
+        likeliest sub-model within that phase (index into the HHMM's sub-models).
+    label
+        that sub-model's gesture label ('' when unlabelled).
+    progress
+        0..1 position within that sub-model (alpha-weighted state index over
+        length - 1).
+    log_likelihood
+        instant log p(h_t | h_1..t-1) (NaN on a missing frame).
+    valid
+        False when the input frame was missing and the output is held.
+    submodel_posterior
+        (K,) posterior mass of each sub-model.
+    n_active
+        states that carried mass this frame.
+
+    """
+
+    fingers: np.ndarray
+    phase_posterior: np.ndarray
+    phase: int
+    submodel: int
+    label: str
+    progress: float
+    log_likelihood: float
+    valid: bool
+    submodel_posterior: np.ndarray
+    n_active: int = 0
+
+
+@dataclass
+class BatchOutput:
+    """:meth:`FingerEstimator.filter_batch` results stacked over T frames."""
+
+    fingers: np.ndarray
+    phase_posterior: np.ndarray
+    phase: np.ndarray
+    submodel: np.ndarray
+    label: list
+    progress: np.ndarray
+    log_likelihood: np.ndarray
+    valid: np.ndarray
+    submodel_posterior: np.ndarray
+
+
+class FingerEstimator:
+    """Frame-by-frame finger synthesis from hand features with a fitted HierarchicalHMM."""
+
+    def __init__(self, hhmm, output='likeliest', regression=True, smoothing=0.0,
+                 prune_threshold=1e-10, output_threshold=1e-6, max_gap=15):
+        """
+        Configure the estimator.
+
+        Parameters
+        ----------
+        hhmm
+            a fitted HierarchicalHMM.
+        output
+            one of OUTPUT_MODES.
+        regression
+            True for conditional means (eq. 6); False for the states' plain finger
+            means (no dependence on h inside a state).
+        smoothing
+            switch-smoothing time constant in frames (0 disables).
+        prune_threshold
+            predicted probability below which a state is skipped (0: exact).
+        output_threshold
+            posterior below which a state is left out of the output
+            (0: exact).
+        max_gap
+            consecutive missing frames after which the recursion restarts.
+
+        """
+        hhmm._check_fitted()
+        if output not in OUTPUT_MODES:
+            raise ValueError(f'output must be one of {OUTPUT_MODES}, got {output!r}')
+        if smoothing < 0 or prune_threshold < 0 or output_threshold < 0 or max_gap < 0:
+            raise ValueError('smoothing, prune_threshold, output_threshold and max_gap must '
+                             'be >= 0')
+        self.hhmm = hhmm
+        self.output = output
+        self.regression = bool(regression)
+        self.smoothing = float(smoothing)
+        self.prune_threshold = float(prune_threshold)
+        self.output_threshold = float(output_threshold)
+        self.max_gap = int(max_gap)
+        n_hand = int(hhmm.n_hand_features)
+        self._n_hand = n_hand
+        self._plain_means = np.ascontiguousarray(hhmm.means_[:, n_hand:])
+        self._rest_fingers = self._plain_means.mean(axis=0)
+        self.reset()
+
+    def reset(self):
+        """Forget the past: the next frame starts from the initial distribution."""
+        self._alpha = None
+        self._gap = 0
+        self._previous = None
+        self._before_previous = None
+        self._last_submodel = -1
+        self._offset = None
+        self._since_switch = 0
+        self._reentry = False
+
+    @property
+    def posterior(self):
+        """Return the normalised state posterior alpha (S,), or the start distribution."""
+        if self._alpha is None:
+            return self.hhmm.start_probability()
+        return self._alpha.copy()
+
+    # ------------------------------------------------------------------ per frame
+    def filter(self, h):  # noqa: A003 - the name the contract and XMM use
+        """
+        Consume one hand frame and return the estimate.
+
+        Parameters
+        ----------
+        h
+            (H,) hand features; any non-finite value marks the frame missing.
+
+        Returns
+        -------
+        EstimatorOutput.
+
+        Raises
+        ------
+        ValueError: h of the wrong shape.
+
+        """
+        h = np.asarray(h, dtype=np.float64)
+        if h.shape != (self._n_hand,):
+            raise ValueError(f'h: expected shape ({self._n_hand},), got {h.shape}')
+        if not np.all(np.isfinite(h)):
+            return self._missing()
+        hhmm = self.hhmm
+        if self._alpha is None:
+            predicted = hhmm.start_probability()
+        else:
+            predicted = hhmm.predict_step(self._alpha)
+        active = np.flatnonzero(predicted > self.prune_threshold)
+        if active.size == 0:
+            active = np.flatnonzero(predicted > 0)
+        with np.errstate(divide='ignore'):
+            weights = hhmm.emission_log_likelihood(h, active) + np.log(predicted[active])
+        peak = weights.max()
+        scaled = np.exp(weights - peak)
+        total = scaled.sum()
+        alpha = np.zeros(hhmm.n_states_)
+        alpha[active] = scaled / total
+        self._alpha = alpha
+        self._gap = 0
+        return self._read_out(h, active, peak + np.log(total), valid=True)
+
+    def _missing(self):
+        self._gap += 1
+        if self._alpha is not None and self._gap > self.max_gap:
+            self._alpha = None
+            self._reentry = True
+        elif self._alpha is not None:
+            predicted = self.hhmm.predict_step(self._alpha)
+            self._alpha = predicted / predicted.sum()
+        alpha = self.posterior
+        active = np.flatnonzero(alpha > 0)
+        return self._read_out(None, active, float('nan'), valid=False)
+
+    def _read_out(self, h, active, log_likelihood, valid):
+        hhmm = self.hhmm
+        alpha = self._alpha if self._alpha is not None else hhmm.start_probability()
+        mass = alpha[active]
+        phase_posterior = np.bincount(hhmm.state_phase_[active], mass, minlength=N_PHASES)
+        submodel_posterior = np.bincount(hhmm.state_submodel_[active], mass,
+                                         minlength=hhmm.n_submodels_)
+        phase = int(np.argmax(phase_posterior))
+        in_phase = np.where(hhmm.submodel_phase_ == phase, submodel_posterior, -1.0)
+        submodel = int(np.argmax(in_phase))
+        own = active[hhmm.state_submodel_[active] == submodel]
+        own_mass = alpha[own]
+        position = (own - hhmm.submodel_start_[submodel]) / \
+            max(int(hhmm.submodel_length_[submodel]) - 1, 1)
+        progress = float(own_mass @ position / own_mass.sum()) if own_mass.sum() > 0 else 0.0
+
+        if valid:
+            if self.output == 'mixture':
+                chosen = active
+            elif self.output == 'likeliest':
+                chosen = active[hhmm.state_phase_[active] == phase]
+            else:
+                chosen = own
+            chosen = chosen[alpha[chosen] >= self.output_threshold] \
+                if self.output_threshold > 0 else chosen
+            if chosen.size == 0:
+                chosen = own if own.size else active
+            weight = alpha[chosen]
+            weight = weight / weight.sum()
+            if self.regression:
+                means = hhmm.conditional_means(h, chosen)
+            else:
+                means = self._plain_means[chosen]
+            target = weight @ means
+            fingers = self._smooth(target, switched=(submodel != self._last_submodel))
+            self._last_submodel = submodel
+        else:
+            fingers = (self._previous.copy() if self._previous is not None
+                       else self._rest_fingers.copy())
+        return EstimatorOutput(
+            fingers=fingers, phase_posterior=phase_posterior, phase=phase, submodel=submodel,
+            label=str(hhmm.submodel_label_[submodel]), progress=progress,
+            log_likelihood=float(log_likelihood), valid=bool(valid),
+            submodel_posterior=submodel_posterior, n_active=int(active.size))
+
+    def _smooth(self, target, switched):
+        """Critically damped decay of the output offset after a switch (no added latency)."""
+        if self.smoothing > 0 and self._previous is not None and (switched or self._reentry):
+            expected = self._previous
+            if self._before_previous is not None and not self._reentry:
+                expected = 2 * self._previous - self._before_previous
+            self._offset = expected - target
+            self._since_switch = 0
+        self._reentry = False
+        output = target
+        if self._offset is not None and self.smoothing > 0:
+            ratio = self._since_switch / self.smoothing
+            output = target + self._offset * (1 + ratio) * np.exp(-ratio)
+            self._since_switch += 1
+        self._before_previous = self._previous
+        self._previous = output
+        return output.copy()
+
+    # ------------------------------------------------------------------ convenience
+    def filter_batch(self, hand_features):
+        """
+        Run :meth:`filter` over a sequence (continuing from the current state).
+
+        Parameters
+        ----------
+        hand_features
+            (T, H) hand features, NaN rows for missing frames.
+
+        Returns
+        -------
+        BatchOutput with (T, ...) arrays and a list of T labels.
+
+        """
+        hand_features = np.asarray(hand_features, dtype=np.float64)
+        if hand_features.ndim != 2 or hand_features.shape[1] != self._n_hand:
+            raise ValueError(f'hand_features: expected shape (T, {self._n_hand}), got '
+                             f'{hand_features.shape}')
+        outputs = [self.filter(h) for h in hand_features]
+        n_finger = self.hhmm.n_finger_features_
+        n_sub = self.hhmm.n_submodels_
+
+        def stack(name, shape, dtype=np.float64):
+            if not outputs:
+                return np.empty((0,) + shape, dtype=dtype)
+            return np.array([getattr(o, name) for o in outputs], dtype=dtype)
+
+        return BatchOutput(
+            fingers=stack('fingers', (n_finger,)),
+            phase_posterior=stack('phase_posterior', (N_PHASES,)),
+            phase=stack('phase', (), np.int64),
+            submodel=stack('submodel', (), np.int64),
+            label=[o.label for o in outputs],
+            progress=stack('progress', ()),
+            log_likelihood=stack('log_likelihood', ()),
+            valid=stack('valid', (), bool),
+            submodel_posterior=stack('submodel_posterior', (n_sub,)))

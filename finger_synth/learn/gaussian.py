@@ -1,0 +1,272 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Regularised joint Gaussians over [h, f] and their conditioning on h (paper eq. 2-7).
+
+Every HMM state j holds a full-covariance Gaussian N([h, f]; mu_j, Sigma_j) fitted from the
+frames aligned to it. Regularisation adds, to every diagonal element d of every state's
+covariance, the *variance* floor ``max(reg_abs, reg_rel * var_d)`` where ``var_d`` is the
+variance of dimension d over the pooled training frames of all states (as XMM does): a state
+with one sample still gets a positive definite covariance, and the floor scales with the units
+of each feature. Conditioning on h gives the regression of eq. 6-7,
+``E[f | h] = mu_f + S_fh S_hh^-1 (h - mu_h) = c + G h`` with gain ``G = S_fh S_hh^-1`` and
+offset ``c = mu_f - G mu_h``, and covariance ``S_ff - S_fh S_hh^-1 S_hf``.
+"""
+
+import numpy as np
+
+LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+def pooled_variance(samples):
+    """
+    Variance per dimension of all frames of all states together.
+
+    Parameters
+    ----------
+    samples
+        list of S arrays, each (n_j, D).
+
+    Returns
+    -------
+    (D,) variances (population, ddof=0).
+
+    """
+    stacked = np.concatenate([np.asarray(s, dtype=np.float64) for s in samples], axis=0)
+    return stacked.var(axis=0)
+
+
+def regularisation_floor(variance, reg_abs, reg_rel):
+    """
+    Per-dimension diagonal term ``max(reg_abs, reg_rel * variance)``.
+
+    Parameters
+    ----------
+    variance
+        (D,) pooled variance per dimension (feature units squared).
+    reg_abs
+        absolute floor (feature units squared), >= 0.
+    reg_rel
+        floor relative to the pooled variance, >= 0.
+
+    Returns
+    -------
+    (D,) values added to the covariance diagonals.
+
+    """
+    if reg_abs < 0 or reg_rel < 0:
+        raise ValueError(f'reg_abs and reg_rel must be >= 0, got {reg_abs}, {reg_rel}')
+    return np.maximum(float(reg_abs), float(reg_rel) * np.asarray(variance, dtype=np.float64))
+
+
+def _check_samples(samples):
+    if len(samples) == 0:
+        raise ValueError('samples: need at least one state, got an empty list')
+    arrays = []
+    width = None
+    for j, block in enumerate(samples):
+        block = np.asarray(block, dtype=np.float64)
+        if block.ndim != 2 or block.shape[0] < 1:
+            raise ValueError(f'samples[{j}]: expected shape (n_j >= 1, D), got {block.shape}')
+        if width is None:
+            width = block.shape[1]
+        elif block.shape[1] != width:
+            raise ValueError(f'samples[{j}]: expected {width} columns, got shape {block.shape}')
+        if not np.all(np.isfinite(block)):
+            raise ValueError(f'samples[{j}]: contains NaN or infinite values')
+        arrays.append(block)
+    return arrays, width
+
+
+def state_moments(samples, scratch_elements=1 << 22):
+    """
+    Sample means and (population) covariances of each state, vectorised over states.
+
+    Parameters
+    ----------
+    samples
+        list of S arrays, each (n_j, D), n_j >= 1, finite.
+    scratch_elements
+        bound on the (rows, D, D) outer-product scratch, in float64
+        elements (the default is 32 MB).
+
+    Returns
+    -------
+    counts (S,) int, means (S, D), covariances (S, D, D) (ddof=0, not regularised).
+
+    """
+    arrays, width = _check_samples(samples)
+    counts = np.array([a.shape[0] for a in arrays], dtype=np.int64)
+    stacked = np.concatenate(arrays, axis=0)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    means = np.add.reduceat(stacked, starts, axis=0) / counts[:, None]
+    owner = np.repeat(np.arange(len(arrays)), counts)
+    centred = stacked - means[owner]
+    covariances = np.zeros((len(arrays), width, width))
+    chunk_rows = max(1, scratch_elements // (width * width))
+    for lo in range(0, stacked.shape[0], chunk_rows):
+        hi = min(lo + chunk_rows, stacked.shape[0])
+        block = centred[lo:hi]
+        outer = block[:, :, None] * block[:, None, :]
+        # Rows are sorted by state: sum each state's run, then add (a state may straddle chunks).
+        local = owner[lo:hi]
+        run_starts = np.flatnonzero(np.r_[True, local[1:] != local[:-1]])
+        covariances[local[run_starts]] += np.add.reduceat(outer, run_starts, axis=0)
+    covariances /= counts[:, None, None]
+    return counts, means, covariances
+
+
+def fit_state_gaussians(samples, reg_abs=1e-4, reg_rel=0.02, variance=None):
+    """
+    Fit one regularised full-covariance Gaussian per state.
+
+    Parameters
+    ----------
+    samples
+        list of S arrays, each (n_j, D) with n_j >= 1 frames of [h, f].
+    reg_abs
+        absolute variance floor (feature units squared).
+    reg_rel
+        variance floor relative to the pooled variance of each dimension.
+    variance
+        optional (D,) pooled variance to scale ``reg_rel`` with (default: computed
+        from ``samples``).
+
+    Returns
+    -------
+    means (S, D), covariances (S, D, D), each covariance the ddof=0 sample covariance plus
+    ``max(reg_abs, reg_rel * variance)`` on its diagonal (positive definite).
+
+    Raises
+    ------
+    ValueError: ragged widths, empty states or non-finite samples (naming the state).
+
+    """
+    _, means, covariances = state_moments(samples)
+    if variance is None:
+        variance = pooled_variance(samples)
+    floor = regularisation_floor(variance, reg_abs, reg_rel)
+    if np.any(floor <= 0):
+        raise ValueError('regularisation floor is zero on some dimension: set reg_abs > 0')
+    diagonal = np.arange(means.shape[1])
+    covariances[:, diagonal, diagonal] += floor
+    return means, covariances
+
+
+def condition(mean, cov, n_hand):
+    """
+    Condition joint Gaussians over [h, f] on h (paper eq. 5-7).
+
+    Works on one Gaussian (mean (D,), cov (D, D)) or a stack (mean (S, D), cov (S, D, D)).
+
+    Parameters
+    ----------
+    mean
+        (..., D) joint means, hand block first.
+    cov
+        (..., D, D) joint covariances (symmetric positive definite hand block).
+    n_hand
+        H, the number of hand dimensions (D = H + F).
+
+    Returns
+    -------
+    gain (..., F, H) ``S_fh S_hh^-1``, offset (..., F) ``mu_f - gain mu_h`` (so that
+    ``E[f | h] = offset + gain @ h``), conditional covariance (..., F, F)
+    ``S_ff - S_fh S_hh^-1 S_hf``.
+
+    """
+    mean = np.asarray(mean, dtype=np.float64)
+    cov = np.asarray(cov, dtype=np.float64)
+    width = mean.shape[-1]
+    if cov.shape[-2:] != (width, width) or cov.shape[:-2] != mean.shape[:-1]:
+        raise ValueError(f'cov: expected shape {mean.shape[:-1] + (width, width)}, '
+                         f'got {cov.shape}')
+    if not 0 < n_hand < width:
+        raise ValueError(f'n_hand must be in 1..{width - 1}, got {n_hand}')
+    s_hh = cov[..., :n_hand, :n_hand]
+    s_hf = cov[..., :n_hand, n_hand:]
+    s_ff = cov[..., n_hand:, n_hand:]
+    # S_hh is symmetric, so (S_fh S_hh^-1)^T = S_hh^-1 S_hf: one batched solve.
+    gain = np.swapaxes(np.linalg.solve(s_hh, s_hf), -1, -2)
+    offset = mean[..., n_hand:] - np.einsum('...fh,...h->...f', gain, mean[..., :n_hand])
+    conditional_cov = s_ff - gain @ s_hf
+    return gain, offset, conditional_cov
+
+
+def conditional_mean(gain, offset, h):
+    """
+    Evaluate ``offset + gain @ h`` for one hand frame.
+
+    Parameters
+    ----------
+    gain
+        (..., F, H) from :func:`condition`.
+    offset
+        (..., F).
+    h
+        (H,) hand features.
+
+    Returns
+    -------
+    (..., F) conditional finger means (radians for finger angles).
+
+    """
+    return offset + np.einsum('...fh,h->...f', gain, np.asarray(h, dtype=np.float64))
+
+
+def cholesky_whitening(cov):
+    """
+    Whitening factors of covariances for fast log-densities.
+
+    Parameters
+    ----------
+    cov
+        (..., H, H) symmetric positive definite.
+
+    Returns
+    -------
+    whitening (..., H, H) lower-triangular ``L^-1`` with ``cov = L L^T`` (so the squared
+    Mahalanobis distance of x is ``|L^-1 (x - mu)|^2``), and half_log_det (...,) =
+    ``sum(log(diag(L)))``.
+
+    """
+    chol = np.linalg.cholesky(cov)
+    eye = np.broadcast_to(np.eye(cov.shape[-1]), cov.shape)
+    whitening = np.linalg.solve(chol, eye)
+    half_log_det = np.log(np.diagonal(chol, axis1=-2, axis2=-1)).sum(axis=-1)
+    return whitening, half_log_det
+
+
+def log_density(x, mean, cov):
+    """
+    Log-density of a full-covariance Gaussian, direct reference implementation.
+
+    Parameters
+    ----------
+    x
+        (..., D) points.
+    mean
+        (..., D).
+    cov
+        (..., D, D).
+
+    Returns
+    -------
+    (...,) natural-log densities.
+
+    """
+    whitening, half_log_det = cholesky_whitening(np.asarray(cov, dtype=np.float64))
+    white = np.einsum('...ij,...j->...i', whitening, np.asarray(x) - np.asarray(mean))
+    return -0.5 * (white * white).sum(axis=-1) - half_log_det - 0.5 * mean.shape[-1] * LOG_2PI

@@ -1,0 +1,245 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The model file: one ``numpy.savez`` archive, no pickle, with its JSON metadata inside.
+
+Layout (format version 1): members ``<side>.<field>.npy`` hold each hand's
+``HierarchicalHMM.to_arrays()`` (float64, int64 or unicode arrays only), and ``metadata.npy``
+holds a UTF-8 JSON document as a uint8 array::
+
+    {"format": "finger_synth.model", "format_version": 1, "hands": ["left", "right"],
+     "feature_spec": {...}, "skeleton_mapping": {...}, "joint_names": {...},
+     "training_params": {...}, "fingerprint": "...", "metadata": {...}}
+
+The loader reads each member's ``.npy`` header itself, refuses object (pickled) dtypes before
+touching any data, checks that the declared size matches the bytes present, and maps every
+failure (bad zip, truncation, missing member, other version, wrong shape or dtype) to
+:class:`ModelFileError` naming the file and the field.
+"""
+
+import json
+from pathlib import Path
+import zipfile
+
+import numpy as np
+
+from finger_synth.learn.hhmm import HierarchicalHMM
+from finger_synth.learn.model import FingerModel, SIDES
+
+FORMAT = 'finger_synth.model'
+FORMAT_VERSION = 1
+METADATA_MEMBER = 'metadata'
+_ALLOWED_KINDS = 'fiuUb'
+# A header larger than this is not one numpy wrote for us.
+_MAX_HEADER = 10000
+
+
+class ModelFileError(ValueError):
+    """A model file that cannot be loaded; ``str()`` names the file and field."""
+
+    def __init__(self, path, field, message):
+        """
+        Record where the problem is.
+
+        Parameters
+        ----------
+        path
+            the model file.
+        field
+            the member or metadata key at fault ('' for the whole file).
+        message
+            what is wrong.
+
+        """
+        self.path = str(path)
+        self.field = field
+        where = f'{self.path}: {field}: ' if field else f'{self.path}: '
+        super().__init__(where + message)
+
+
+def save_model(model, path):
+    """
+    Write a FingerModel to ``path`` (numpy.savez, no object arrays).
+
+    Parameters
+    ----------
+    model
+        FingerModel with at least one hand.
+    path
+        destination file (conventionally ``*.npz``).
+
+    Raises
+    ------
+    ValueError: no hands, an unknown side, or metadata that is not JSON-able.
+
+    """
+    if isinstance(path, FingerModel) and not isinstance(model, FingerModel):
+        # docs/interfaces.md once wrote save_model(path, model): accept that order too.
+        model, path = path, model
+    if not isinstance(model, FingerModel):
+        raise ValueError(f'model: expected a FingerModel, got {type(model).__name__}')
+    if not model.hands:
+        raise ValueError('model.hands: a model needs at least one hand')
+    arrays = {}
+    for side, hhmm in model.hands.items():
+        if side not in SIDES:
+            raise ValueError(f'model.hands: unknown side {side!r}, expected one of {SIDES}')
+        for name, value in hhmm.to_arrays().items():
+            value = np.asarray(value)
+            if value.dtype.kind not in _ALLOWED_KINDS:
+                raise ValueError(f'{side}.{name}: dtype {value.dtype} cannot be stored')
+            arrays[f'{side}.{name}'] = value
+    document = {
+        'format': FORMAT, 'format_version': FORMAT_VERSION, 'hands': sorted(model.hands),
+        'feature_spec': model.feature_spec, 'skeleton_mapping': model.skeleton_mapping,
+        'joint_names': model.joint_names, 'training_params': model.training_params,
+        'fingerprint': model.fingerprint, 'metadata': model.metadata,
+    }
+    try:
+        text = json.dumps(document, sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f'model metadata is not JSON-able: {error}') from None
+    arrays[METADATA_MEMBER] = np.frombuffer(text.encode('utf-8'), dtype=np.uint8)
+    with open(path, 'wb') as stream:
+        np.savez(stream, **arrays)
+
+
+def _read_member(archive, name, path):
+    """Read one .npy member without ever unpickling."""
+    field = name[:-4]
+    try:
+        with archive.open(name) as stream:
+            version = np.lib.format.read_magic(stream)
+            if version == (1, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_1_0(
+                    stream, max_header_size=_MAX_HEADER)
+            elif version in ((2, 0), (3, 0)):
+                shape, fortran, dtype = np.lib.format.read_array_header_2_0(
+                    stream, max_header_size=_MAX_HEADER)
+            else:
+                raise ModelFileError(path, field, f'unsupported .npy version {version}')
+            if dtype.hasobject or dtype.kind not in _ALLOWED_KINDS or dtype.fields:
+                raise ModelFileError(path, field, f'refused dtype {dtype} (no objects, no '
+                                     'records: the loader never unpickles)')
+            count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+            size = count * dtype.itemsize
+            declared = archive.getinfo(name).file_size
+            if count < 0 or size > declared:
+                raise ModelFileError(path, field, f'header declares {size} bytes of data, '
+                                     f'the member holds at most {declared}')
+            data = stream.read(size)
+    except ModelFileError:
+        raise
+    except Exception as error:  # noqa: B902 - zip/zlib/format errors all mean a bad file
+        raise ModelFileError(path, field, f'unreadable ({type(error).__name__}: {error})') \
+            from None
+    if len(data) != size:
+        raise ModelFileError(path, field, f'truncated: {len(data)} of {size} bytes')
+    array = np.frombuffer(data, dtype=dtype)
+    order = 'F' if fortran else 'C'
+    return array.reshape(shape, order=order).copy()
+
+
+def _read_archive(path):
+    try:
+        archive = zipfile.ZipFile(path)
+    except FileNotFoundError:
+        raise ModelFileError(path, '', 'no such file') from None
+    except Exception as error:  # noqa: B902 - any failure to open is a bad file
+        raise ModelFileError(path, '', f'not a model file (not a readable zip archive: '
+                             f'{type(error).__name__}: {error})') from None
+    with archive:
+        arrays = {}
+        try:
+            names = archive.namelist()
+        except Exception as error:  # noqa: B902
+            raise ModelFileError(path, '', f'unreadable archive: {error}') from None
+        for name in names:
+            if not name.endswith('.npy'):
+                raise ModelFileError(path, name, 'unexpected member (not .npy)')
+            arrays[name[:-4]] = _read_member(archive, name, path)
+    return arrays
+
+
+def _read_metadata(arrays, path):
+    if METADATA_MEMBER not in arrays:
+        raise ModelFileError(path, METADATA_MEMBER, 'missing (not a finger_synth model file)')
+    raw = arrays.pop(METADATA_MEMBER)
+    if raw.dtype != np.uint8 or raw.ndim != 1:
+        raise ModelFileError(path, METADATA_MEMBER, f'expected a 1-D uint8 array, got '
+                             f'{raw.dtype} {raw.shape}')
+    try:
+        document = json.loads(raw.tobytes().decode('utf-8'))
+    except (UnicodeDecodeError, ValueError) as error:
+        raise ModelFileError(path, METADATA_MEMBER, f'invalid JSON: {error}') from None
+    if not isinstance(document, dict) or document.get('format') != FORMAT:
+        raise ModelFileError(path, 'metadata.format', f'expected {FORMAT!r}')
+    version = document.get('format_version')
+    if version != FORMAT_VERSION:
+        raise ModelFileError(path, 'metadata.format_version',
+                             f'file has version {version!r}, this finger_synth reads '
+                             f'version {FORMAT_VERSION}')
+    hands = document.get('hands')
+    if not isinstance(hands, list) or not hands or any(h not in SIDES for h in hands):
+        raise ModelFileError(path, 'metadata.hands', f'expected a non-empty list of {SIDES}, '
+                             f'got {hands!r}')
+    expected = {'feature_spec': dict, 'skeleton_mapping': dict, 'joint_names': dict,
+                'training_params': dict, 'fingerprint': str, 'metadata': dict}
+    for key, kind in expected.items():
+        if not isinstance(document.get(key), kind):
+            raise ModelFileError(path, f'metadata.{key}', f'expected a JSON {kind.__name__}')
+    return document
+
+
+def load_model(path):
+    """
+    Read a model file written by :func:`save_model`.
+
+    Parameters
+    ----------
+    path
+        the model file.
+
+    Returns
+    -------
+    FingerModel.
+
+    Raises
+    ------
+    ModelFileError: another format version, a truncated or corrupt file, missing arrays,
+        wrong shapes or dtypes (naming the file and the field).
+
+    """
+    path = Path(path)
+    arrays = _read_archive(path)
+    document = _read_metadata(arrays, path)
+    hands = {}
+    for side in document['hands']:
+        prefix = side + '.'
+        own = {name[len(prefix):]: value for name, value in arrays.items()
+               if name.startswith(prefix)}
+        try:
+            hands[side] = HierarchicalHMM.from_arrays(own)
+        except ValueError as error:
+            raise ModelFileError(path, prefix + str(error).split(':', 1)[0],
+                                 str(error).split(':', 1)[-1].strip()) from None
+        except Exception as error:  # noqa: B902 - numerical failure on corrupt content
+            raise ModelFileError(path, side, f'invalid content ({type(error).__name__}: '
+                                 f'{error})') from None
+    return FingerModel(
+        hands=hands, feature_spec=document['feature_spec'],
+        skeleton_mapping=document['skeleton_mapping'], joint_names=document['joint_names'],
+        training_params=document['training_params'], fingerprint=document['fingerprint'],
+        metadata=document['metadata'])
