@@ -464,22 +464,21 @@ def _diagnose_rows(path, lines, first_line, n_frames, n_channels):
     raise BVHError(path, first_line, 'unreadable MOTION block')
 
 
-def _parse_frames(path, lines, first_line, n_frames, n_channels):
-    """Parse the frame lines into an (F, C) array with a C parser; diagnose on failure."""
+def _parse_frames(path, data, first_line, n_frames, n_channels):
+    """Parse the frame lines (one string) into an (F, C) array; diagnose on failure."""
     if n_channels == 0 or n_frames == 0:
-        if any(t.strip() for t in lines):
-            _diagnose_rows(path, lines, first_line, n_frames, n_channels)
+        if data.strip():
+            _diagnose_rows(path, data.split('\n'), first_line, n_frames, n_channels)
         return np.zeros((n_frames, n_channels))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
-            values = np.loadtxt(io.StringIO('\n'.join(lines)), dtype=float, ndmin=2,
-                                comments=None)
+            values = np.loadtxt(io.StringIO(data), dtype=float, ndmin=2, comments=None)
     except ValueError:
         values = None
     if (values is None or values.shape != (n_frames, n_channels)
             or not np.isfinite(values).all()):
-        _diagnose_rows(path, lines, first_line, n_frames, n_channels)
+        _diagnose_rows(path, data.split('\n'), first_line, n_frames, n_channels)
     return values
 
 
@@ -521,34 +520,43 @@ def read_bvh(path, scale=1.0):
         raise BVHError(path, line, 'not UTF-8 text') from None
     if '\x00' in text:
         raise BVHError(path, text[:text.index('\x00')].count('\n') + 1, 'NUL byte in file')
-    lines = text.splitlines()
-    motion_at = next((i for i, t in enumerate(lines) if t.strip() == 'MOTION'), None)
-    if motion_at is None:
-        raise BVHError(path, len(lines), 'no MOTION line')
-    skeleton = _parse_hierarchy(path, lines[:motion_at], scale)
+    if '\r' in text:
+        text = text.replace('\r\n', '\n').replace('\r', '\n')
+    found = re.search(r'^[ \t]*MOTION[ \t]*$', text, re.MULTILINE)
+    if found is None:
+        raise BVHError(path, text.count('\n') + 1, 'no MOTION line')
+    motion_line = text.count('\n', 0, found.start()) + 1
+    skeleton = _parse_hierarchy(path, text[:found.start()].split('\n'), scale)
 
-    tail = [(i, t) for i, t in enumerate(lines[motion_at + 1:], start=motion_at + 1)]
-    header = [(i, t) for i, t in tail[:8] if t.strip()][:2]
-    if len(header) < 2:
-        raise BVHError(path, len(lines), 'MOTION block truncated: missing Frames / Frame Time')
-    (frames_at, frames_text), (time_at, time_text) = header
-    rest = _header_value(path, frames_at + 1, frames_text, 'Frames')
+    # The two header lines follow MOTION; the frame lines are everything after them.
+    pos, line_no, header = found.end(), motion_line, []
+    while len(header) < 2:
+        if pos >= len(text):
+            raise BVHError(path, line_no, 'MOTION block truncated: missing Frames / Frame Time')
+        end = text.find('\n', pos + 1)
+        end = len(text) if end < 0 else end
+        line_no += 1
+        body = text[pos + 1:end]
+        if body.strip():
+            header.append((line_no, body))
+        pos = end
+    (frames_line, frames_text), (time_line, time_text) = header
+    rest = _header_value(path, frames_line, frames_text, 'Frames')
     try:
         n_frames = int(rest)
     except ValueError:
-        raise BVHError(path, frames_at + 1, f'Frames: {rest!r} is not an integer') from None
+        raise BVHError(path, frames_line, f'Frames: {rest!r} is not an integer') from None
     if n_frames < 0:
-        raise BVHError(path, frames_at + 1, f'Frames: {n_frames} is negative')
-    rest = _header_value(path, time_at + 1, time_text, 'Frame Time')
+        raise BVHError(path, frames_line, f'Frames: {n_frames} is negative')
+    rest = _header_value(path, time_line, time_text, 'Frame Time')
     try:
         frame_time = float(rest)
     except ValueError:
-        raise BVHError(path, time_at + 1, f'Frame Time: {rest!r} is not a number') from None
+        raise BVHError(path, time_line, f'Frame Time: {rest!r} is not a number') from None
     if not (math.isfinite(frame_time) and frame_time > 0):
-        raise BVHError(path, time_at + 1, f'Frame Time: {rest} must be positive and finite')
+        raise BVHError(path, time_line, f'Frame Time: {rest} must be positive and finite')
 
-    data = lines[time_at + 1:]
-    values = _parse_frames(path, data, time_at + 2, n_frames, skeleton.n_channels)
+    values = _parse_frames(path, text[pos + 1:], time_line + 1, n_frames, skeleton.n_channels)
     pos_cols = [start + k for j, start in enumerate(skeleton.channel_starts())
                 for k, c in enumerate(skeleton.channels[j]) if c.endswith('position')]
     if scale != 1.0 and pos_cols:
