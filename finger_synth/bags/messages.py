@@ -218,5 +218,17 @@ def serialize(message, msgtype):
 
 
 def deserialize(data, msgtype):
-    """Return the rosbags message object for CDR ``data`` of type ``msgtype``."""
-    return TYPESTORE.deserialize_cdr(data, msgtype)
+    """
+    Return the rosbags message object for CDR ``data`` of type ``msgtype``.
+
+    Trailing bytes after the message are ignored: Fast DDS (and so ``ros2 bag record`` and
+    rclpy's ``serialize_message``) pads serialised messages, which rosbags' strict
+    ``deserialize_cdr`` refuses.
+    """
+    data = memoryview(data)
+    if len(data) < 4:
+        raise ValueError(f'{msgtype}: {len(data)} bytes is too short for a CDR message')
+    msgdef = TYPESTORE.get_msgdef(msgtype)
+    decode = msgdef.deserialize_cdr_le if data[1] == 1 else msgdef.deserialize_cdr_be
+    message, _ = decode(data[4:], 0, msgdef.cls, TYPESTORE)
+    return message

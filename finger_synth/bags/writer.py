@@ -65,10 +65,11 @@ class BagRecorder:
                            f'{sorted(STORAGES)}')
         self.path = Path(path)
         self.storage = storage
-        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
         self._connections = {}
         self.counts = {}
         try:
+            self._writer = Writer(self.path, version=BAG_VERSION,
+                                  storage_plugin=STORAGES[storage])
             self._writer.open()
         except WriterError as error:
             raise BagError(f'{self.path}: {error}') from None

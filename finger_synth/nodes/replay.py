@@ -37,6 +37,7 @@ from finger_synth.bags.playback import PlaybackPlan
 from finger_synth.bags.reader import bag_info, BagError, read_bag
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -52,6 +53,8 @@ PARAMETERS = {
     'clock_rate': (100.0, '/clock ticks per second of bag time'),
     'topics': (['', ], 'topics to play (empty: all)'),
     'delay': (0.5, 'seconds to wait after creating publishers, for discovery'),
+    'wait_for_subscribers': (0.0, 'wait up to this many seconds until every played topic '
+                                  'has a subscriber (0: do not wait)'),
 }
 
 
@@ -102,6 +105,7 @@ class ReplayNode(Node):
             messages, rate=value['rate'], start_offset=value['start_offset'],
             loop=value['loop'], clock_rate=value['clock_rate'], clock=value['clock'])
         self.delay = float(value['delay'])
+        self.wait_for_subscribers = float(value['wait_for_subscribers'])
         latched = {}
         for message in self.plan.latched:
             latched[message.topic] = latched.get(message.topic, 0) + 1
@@ -126,8 +130,26 @@ class ReplayNode(Node):
         message.clock.nanosec = bag_ns % 1_000_000_000
         self._clock.publish(message)
 
+    def _wait_for_subscribers(self):
+        deadline = time.monotonic() + self.wait_for_subscribers
+        while time.monotonic() < deadline:
+            publishers = list(self._topic_publishers.values()) + (
+                [self._clock] if self._clock is not None else [])
+            if all(p.get_subscription_count() > 0 for p in publishers):
+                return True
+            time.sleep(0.05)
+        self.get_logger().warning('not every topic has a subscriber; playing anyway')
+        return False
+
+    def _wait_for_acknowledgements(self, timeout_s=2.0):
+        # Reliable messages still in flight would be lost if the process left right away.
+        for publisher in self._topic_publishers.values():
+            publisher.wait_for_all_acked(Duration(seconds=timeout_s))
+
     def play(self):
         """Run the plan to its end (forever when looping); return the messages published."""
+        if self.wait_for_subscribers > 0:
+            self._wait_for_subscribers()
         time.sleep(self.delay)
         start = time.monotonic()
         for event in self.plan.events():
@@ -142,6 +164,7 @@ class ReplayNode(Node):
                 continue
             self._topic_publishers[event.message.topic].publish(event.message.data)
             self.published += 1
+        self._wait_for_acknowledgements()
         return self.published
 
 
@@ -156,6 +179,8 @@ def _parse_args(argv):
     parser.add_argument('--clock-rate', type=float, help='/clock ticks per bag second')
     parser.add_argument('--topics', nargs='+', help='only these topics')
     parser.add_argument('--delay', type=float, help='seconds to wait before playing')
+    parser.add_argument('--wait-for-subscribers', type=float, metavar='SECONDS',
+                        help='wait until every topic has a subscriber (at most SECONDS)')
     return parser.parse_args(argv)
 
 
@@ -165,7 +190,7 @@ def main(args=None):
     options = _parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     overrides = []
     for name in ('bag', 'rate', 'loop', 'start_offset', 'clock', 'clock_rate', 'topics',
-                 'delay'):
+                 'delay', 'wait_for_subscribers'):
         value = getattr(options, name)
         if value is not None:
             overrides.append(Parameter(name, value=value))

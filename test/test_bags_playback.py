@@ -1,0 +1,91 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The replay timing plan: rate, start offset, loop, /clock ticks and latched topics first."""
+
+from finger_synth.bags.playback import PlaybackPlan
+from finger_synth.bags.reader import BagMessage
+import pytest
+
+START = 5 * 10**9
+PERIOD = 100_000_000  # 10 Hz
+
+
+def _bag(n=10):
+    messages = [BagMessage('/tf_static', 'tf2_msgs/msg/TFMessage', START, b's')]
+    for i in range(n):
+        messages.append(BagMessage('/tf', 'tf2_msgs/msg/TFMessage', START + i * PERIOD,
+                                   bytes([i])))
+    return messages
+
+
+def _published(plan, limit=10_000):
+    events = []
+    for event in plan.events():
+        events.append(event)
+        if len(events) >= limit:
+            break
+    return events
+
+
+def test_original_timing_and_rate_factor():
+    for rate in (1.0, 2.5):
+        events = [e for e in _published(PlaybackPlan(_bag(), rate=rate, clock=False))
+                  if e.message is not None and e.message.topic == '/tf']
+        assert [e.message.data for e in events] == [bytes([i]) for i in range(10)]
+        walls = [e.wall_s for e in events]
+        assert walls == pytest.approx([i * 0.1 / rate for i in range(10)])
+
+
+def test_start_offset_skips_data_but_publishes_tf_static_first():
+    events = _published(PlaybackPlan(_bag(), start_offset=0.45, clock=False))
+    assert events[0].message.topic == '/tf_static' and events[0].wall_s == 0.0
+    data = [e.message.data for e in events[1:]]
+    assert data == [bytes([i]) for i in range(5, 10)]
+    assert events[1].wall_s == pytest.approx(0.05)
+
+
+def test_clock_ticks_carry_bag_time_and_precede_each_message():
+    events = _published(PlaybackPlan(_bag(), clock_rate=40.0))
+    ticks = [e for e in events if e.message is None]
+    stamps = [e.bag_ns for e in ticks]
+    assert stamps == sorted(stamps) and stamps[0] == START
+    # At least 40 ticks per second of bag time (0.9 s of data plus one gap).
+    assert len(ticks) >= 40
+    for before, event in zip(events, events[1:]):
+        if event.message is not None and event.message.topic == '/tf':
+            assert before.message is None and before.bag_ns == event.message.log_time_ns
+    walls = [e.wall_s for e in events]
+    assert walls == sorted(walls)
+
+
+def test_loop_repeats_timeline_with_one_gap_and_no_latched_repeat():
+    plan = PlaybackPlan(_bag(), loop=True, clock=False)
+    events = _published(plan, limit=1 + 3 * 10)
+    assert [e.message.topic for e in events].count('/tf_static') == 1
+    second = events[11:21]
+    assert [e.loop_index for e in second] == [1] * 10
+    assert [e.message.data for e in second] == [bytes([i]) for i in range(10)]
+    assert second[0].wall_s == pytest.approx(1.0)
+    assert plan.duration_s == pytest.approx(1.0)
+
+
+def test_bad_parameters_are_refused():
+    with pytest.raises(ValueError, match='rate'):
+        PlaybackPlan(_bag(), rate=0.0)
+    with pytest.raises(ValueError, match='start_offset'):
+        PlaybackPlan(_bag(), start_offset=-1.0)
+    with pytest.raises(ValueError, match='sorted'):
+        PlaybackPlan(list(reversed(_bag())))
+    assert _published(PlaybackPlan([], loop=True)) == []

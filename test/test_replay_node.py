@@ -1,0 +1,162 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The replay console script over real DDS: what arrives is the bag's content, in order.
+
+replay runs as a separate process (inheriting conftest's ROS_DOMAIN_ID and localhost
+discovery); the test subscribes in-process and compares what it receives with the bag.
+"""
+
+import os
+import subprocess
+import sys
+import time
+
+from finger_synth.bags.reader import read_bag
+from finger_synth.bags.writer import BagRecorder
+import numpy as np
+import pytest
+import rclpy
+import rclpy.executors
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+pytestmark = pytest.mark.ros
+
+START = 1_767_225_600 * 10**9
+PERIOD = 33_333_333
+N_FRAMES = 30
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp('replay') / 'take'
+    rng = np.random.default_rng(3)
+    with BagRecorder(path, 'mcap') as recorder:
+        recorder.write_tf(START, [('world', 'kinect_sensor', [0.0, 0.0, 1.0], [0, 0, 0, 1])],
+                          static=True)
+        for i in range(N_FRAMES):
+            stamp = START + i * PERIOD
+            recorder.write_tf(stamp, [('kinect_sensor', 'wrist_right_1', rng.normal(size=3),
+                                       [0.0, 0.0, 0.0, 1.0])])
+            recorder.write_joint_state('/finger_joint_states_ground_truth', stamp,
+                                       ['rh_index_pip'], [float(i)])
+    return path
+
+
+def _replay(bag, *options):
+    return subprocess.Popen(
+        [sys.executable, '-m', 'finger_synth.nodes.replay', str(bag), '--delay', '0.3',
+         '--wait-for-subscribers', '20',
+         *options], env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True)
+
+
+class _Listener:
+    def __init__(self, context):
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        from tf2_msgs.msg import TFMessage
+        self.node = rclpy.create_node('replay_listener', context=context)
+        self.order = []
+        self.tf, self.static, self.joints, self.clock = [], [], [], []
+        self.node.create_subscription(TFMessage, '/tf', self._on('tf'), 100)
+        self.node.create_subscription(JointState, '/finger_joint_states_ground_truth',
+                                      self._on('joints'), 100)
+        self.node.create_subscription(Clock, '/clock', self._on('clock'), 100)
+        self.latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                                  reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(TFMessage, '/tf_static', self._on('static'),
+                                      self.latched)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+
+    def _on(self, name):
+        def callback(message):
+            getattr(self, name).append(message)
+            self.order.append(name)
+        return callback
+
+    def spin_until(self, done, timeout):
+        deadline = time.monotonic() + timeout
+        while not done() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+
+
+@pytest.fixture
+def context():
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    yield context
+    rclpy.shutdown(context=context)
+
+
+def _stamp(message):
+    return message.sec * 10**9 + message.nanosec
+
+
+def test_replay_with_offset_and_rate_delivers_the_bag_tail_with_clock(bag, context):
+    listener = _Listener(context)
+    process = _replay(bag, '--rate', '2.0', '--start-offset', '0.5')
+    listener.spin_until(lambda: process.poll() is not None, 30.0)
+    listener.spin_until(lambda: False, 0.3)
+    output = process.communicate()[0]
+    assert process.returncode == 0, output
+    expected = [m for m in read_bag(bag, ['/tf'])
+                if m.log_time_ns >= START + 500_000_000]
+    first = -(-500_000_000 // PERIOD)  # first frame at or after the offset
+    assert len(listener.tf) == len(expected) == N_FRAMES - first
+    for got, want in zip(listener.tf, expected):
+        want = want.decode().transforms[0]
+        got = got.transforms[0]
+        assert _stamp(got.header.stamp) == _stamp(want.header.stamp)
+        assert got.transform.translation.x == want.transform.translation.x
+    assert [j.position[0] for j in listener.joints] == [float(i) for i in range(first, N_FRAMES)]
+    # /tf_static despite the offset, and before any data.
+    assert len(listener.static) == 1
+    assert listener.static[0].transforms[0].child_frame_id == 'kinect_sensor'
+    assert listener.order.index('static') < listener.order.index('tf')
+    clock = [_stamp(c.clock) for c in listener.clock]
+    assert clock == sorted(clock)
+    assert clock[0] >= START + 500_000_000 and clock[-1] >= START + 29 * PERIOD
+
+
+def test_late_joiner_gets_latched_tf_static_while_looping(bag, context):
+    from tf2_msgs.msg import TFMessage
+    listener = _Listener(context)
+    process = _replay(bag, '--loop', '--rate', '4.0')
+    try:
+        # Two passes of the 1 s bag at rate 4 show the loop; then a late subscriber joins.
+        listener.spin_until(lambda: len(listener.tf) >= 2 * N_FRAMES + 5, 30.0)
+        assert process.poll() is None
+        assert len(listener.tf) >= 2 * N_FRAMES + 5
+        stamps = [_stamp(m.transforms[0].header.stamp) for m in listener.tf]
+        assert min(b - a for a, b in zip(stamps, stamps[1:])) < 0, 'no loop seen'
+        late = []
+        listener.node.create_subscription(TFMessage, '/tf_static', late.append,
+                                          listener.latched)
+        listener.spin_until(lambda: late, 10.0)
+        assert len(late) == 1 and late[0].transforms[0].header.frame_id == 'world'
+        assert len(listener.static) == 1
+    finally:
+        process.terminate()
+        process.wait(timeout=10)
+
+
+def test_missing_bag_exits_non_zero_with_message(tmp_path):
+    result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay',
+                             str(tmp_path / 'nope')], env=dict(os.environ),
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0
+    assert 'nope' in result.stderr and 'not a rosbag2 directory' in result.stderr
