@@ -1,0 +1,236 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The bridge's TF layout: one SensorFrame to a list of transforms and back.
+
+Every tracked joint of a body becomes one transform ``<sensor_frame> -> <prefix><joint>_<id>``
+(``joint`` the snake_case Kinect v2 name, e.g. ``wrist_right_1``), flat under the sensor frame
+as openni_tracker does, so that a reader needs no tree walk and a lost joint never hides its
+children. Translations and rotations are expressed in the REP 103 sensor frame (x forward out
+of the sensor, y left, z up), converted from Kinect camera space with the sensor layer's
+``camera_to_ros_*``. Joints reported NOT_TRACKED (or with non-finite data) are left out, never
+published as zeros. Joints without an orientation of their own (the end joints, or a source
+that has none) carry the identity rotation, which the inverse drops again for end joints.
+
+TF has no field for the tracking state, so the bridge sends it alongside as key/value pairs
+(:func:`tracking_key_values`); the inverse takes them back with :func:`tracking_from_key_values`.
+Without them every joint present on TF counts as TRACKED.
+"""
+
+from typing import Iterable, Sequence
+
+from finger_synth.sensor.kinect import (
+    CAMERA_TO_ROS, camera_to_ros_positions, camera_to_ros_rotations, HAS_ORIENTATION, JOINTS,
+    SensorFrame, SNAKE_NAMES, TrackingState)
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+DEFAULT_SENSOR_FRAME = 'kinect_sensor'
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+# Values of the tracking key/value pairs, one per TrackingState.
+TRACKING_NAMES = {
+    TrackingState.NOT_TRACKED: 'not_tracked',
+    TrackingState.INFERRED: 'inferred',
+    TrackingState.TRACKED: 'tracked',
+}
+_TRACKING_BY_NAME = {name: int(state) for state, name in TRACKING_NAMES.items()}
+_SNAKE_INDEX = {name: j for j, name in enumerate(SNAKE_NAMES)}
+_ROS_TO_CAMERA = Rotation.from_matrix(np.asarray(CAMERA_TO_ROS, dtype=float)).inv()
+
+Transform = tuple[str, str, np.ndarray, np.ndarray]
+
+
+def joint_frame_name(joint: int, body_id: int, prefix: str = '') -> str:
+    """Return the TF frame name of Kinect joint index ``joint`` of body ``body_id``."""
+    return f'{prefix}{SNAKE_NAMES[joint]}_{int(body_id)}'
+
+
+def parse_joint_frame(name: str, prefix: str = '') -> tuple[int, int] | None:
+    """Split ``<prefix><snake_joint>_<body_id>`` into (joint index, body id), else None."""
+    if not name.startswith(prefix):
+        return None
+    joint, sep, body = name[len(prefix):].rpartition('_')
+    if not sep or joint not in _SNAKE_INDEX or not body.isdigit():
+        return None
+    return _SNAKE_INDEX[joint], int(body)
+
+
+def _valid_rows(frame: SensorFrame) -> np.ndarray:
+    positions = np.asarray(frame.positions, dtype=float)
+    tracking = np.asarray(frame.tracking)
+    return (tracking != TrackingState.NOT_TRACKED) & np.isfinite(positions).all(axis=1)
+
+
+def skeleton_transforms(frame: SensorFrame, sensor_frame: str = DEFAULT_SENSOR_FRAME,
+                        prefix: str = '') -> list[Transform]:
+    """
+    Convert one body's SensorFrame to the bridge's TF transforms.
+
+    Parameters
+    ----------
+    frame
+        Kinect camera-space frame; positions (25, 3) metres, orientations (25, 4) xyzw
+        (NaN rows where none), tracking (25,) TrackingState values.
+    sensor_frame
+        parent frame of every joint frame.
+    prefix
+        prepended to every joint frame name.
+
+    Returns
+    -------
+    list of ``(parent_frame, child_frame, translation (3,) metres, rotation (4,) xyzw)``
+    in Kinect joint order, tracked and inferred joints only.
+
+    Raises
+    ------
+    ValueError
+        positions, orientations or tracking of the wrong shape.
+
+    """
+    positions = np.asarray(frame.positions, dtype=float)
+    orientations = np.asarray(frame.orientations, dtype=float)
+    tracking = np.asarray(frame.tracking)
+    n = len(JOINTS)
+    for label, array, shape in (('positions', positions, (n, 3)),
+                                ('orientations', orientations, (n, 4)),
+                                ('tracking', tracking, (n,))):
+        if array.shape != shape:
+            raise ValueError(f'SensorFrame.{label} must have shape {shape}, got {array.shape}')
+    keep = _valid_rows(frame)
+    if not keep.any():
+        return []
+    translations = camera_to_ros_positions(positions[keep])
+    rotations = np.tile(IDENTITY, (int(keep.sum()), 1))
+    has_q = (np.isfinite(orientations[keep]).all(axis=1)
+             & (np.linalg.norm(np.nan_to_num(orientations[keep]), axis=1) > 1e-9))
+    if has_q.any():
+        rotations[has_q] = camera_to_ros_rotations(orientations[keep][has_q])
+    # One sign per quaternion keeps published values stable from frame to frame.
+    rotations[rotations[:, 3] < 0] *= -1.0
+    return [(sensor_frame, joint_frame_name(j, frame.body_id, prefix), translations[i].copy(),
+             rotations[i].copy())
+            for i, j in enumerate(np.flatnonzero(keep))]
+
+
+def _ros_to_camera_positions(points: np.ndarray) -> np.ndarray:
+    # CAMERA_TO_ROS is a rotation, so its transpose undoes it.
+    return np.asarray(points, dtype=float) @ np.asarray(CAMERA_TO_ROS, dtype=float)
+
+
+def _ros_to_camera_rotations(quats: np.ndarray) -> np.ndarray:
+    # camera_to_ros_rotations left-multiplies by CAMERA_TO_ROS (the joint axes keep their
+    # meaning), so left-multiplying by its inverse undoes it.
+    return (_ROS_TO_CAMERA * Rotation.from_quat(quats)).as_quat()
+
+
+def frame_from_transforms(transforms: Iterable[Sequence], body_id: int,
+                          sensor_frame: str = DEFAULT_SENSOR_FRAME, prefix: str = '',
+                          tracking: np.ndarray | None = None,
+                          time: float = float('nan')) -> SensorFrame:
+    """
+    Rebuild one body's SensorFrame from the bridge's transforms (inverse of the above).
+
+    Parameters
+    ----------
+    transforms
+        iterable of ``(parent_frame, child_frame, translation (3,), rotation
+        (4,) xyzw)``; transforms of other bodies, other parents or other frames are ignored.
+    body_id
+        body to collect.
+    sensor_frame
+        the parent frame the bridge used.
+    prefix
+        the joint frame prefix the bridge used.
+    tracking
+        optional (25,) states from :func:`tracking_from_key_values`; joints present
+        on TF count as TRACKED without it, and absent ones are always NOT_TRACKED.
+    time
+        SensorFrame.time (s), usually the TF stamp.
+
+    Returns
+    -------
+    SensorFrame in Kinect camera space; absent joints have NaN rows and NOT_TRACKED, end
+    joints NaN orientations.
+
+    """
+    n = len(JOINTS)
+    positions = np.full((n, 3), np.nan)
+    orientations = np.full((n, 4), np.nan)
+    states = np.full(n, TrackingState.NOT_TRACKED, dtype=np.int8)
+    found = []
+    for parent, child, translation, rotation in transforms:
+        if parent != sensor_frame:
+            continue
+        parsed = parse_joint_frame(child, prefix)
+        if parsed is None or parsed[1] != int(body_id):
+            continue
+        joint = parsed[0]
+        positions[joint] = np.asarray(translation, dtype=float).reshape(3)
+        orientations[joint] = np.asarray(rotation, dtype=float).reshape(4)
+        found.append(joint)
+    if found:
+        idx = np.array(sorted(set(found)))
+        positions[idx] = _ros_to_camera_positions(positions[idx])
+        orientations[idx] = _ros_to_camera_rotations(orientations[idx])
+        states[idx] = TrackingState.TRACKED
+        if tracking is not None:
+            given = np.asarray(tracking, dtype=np.int8).reshape(n)
+            states[idx] = np.where(given[idx] == TrackingState.NOT_TRACKED,
+                                   TrackingState.INFERRED, given[idx])
+    orientations[~np.asarray(HAS_ORIENTATION, dtype=bool)] = np.nan
+    return SensorFrame(time=float(time), positions=positions, orientations=orientations,
+                       tracking=states, body_id=int(body_id))
+
+
+def tracking_key_values(frame: SensorFrame) -> list[tuple[str, str]]:
+    """
+    Return the tracking state of every joint as ``(snake_joint, state_name)`` pairs.
+
+    State names are ``'tracked'``, ``'inferred'`` and ``'not_tracked'``; a joint left off TF
+    for non-finite data is reported ``'not_tracked'`` too.
+    """
+    valid = _valid_rows(frame)
+    tracking = np.asarray(frame.tracking)
+    return [(SNAKE_NAMES[j], TRACKING_NAMES[TrackingState(int(tracking[j]))] if valid[j]
+             else TRACKING_NAMES[TrackingState.NOT_TRACKED])
+            for j in range(len(JOINTS))]
+
+
+def tracking_from_key_values(pairs: Iterable[tuple[str, str]]) -> np.ndarray:
+    """
+    Parse ``(snake_joint, state_name)`` pairs into (25,) int8 states.
+
+    Unknown keys are ignored (room for other entries in the same message); joints not named
+    are NOT_TRACKED.
+
+    Raises
+    ------
+    ValueError
+        a known joint with an unknown state name.
+
+    """
+    states = np.full(len(JOINTS), TrackingState.NOT_TRACKED, dtype=np.int8)
+    for key, value in pairs:
+        joint = _SNAKE_INDEX.get(key)
+        if joint is None:
+            continue
+        if value not in _TRACKING_BY_NAME:
+            raise ValueError(f'tracking state of {key!r}: {value!r} is not one of '
+                             f'{sorted(_TRACKING_BY_NAME)}')
+        states[joint] = _TRACKING_BY_NAME[value]
+    return states
