@@ -14,12 +14,11 @@
 
 """The two reference filters agree with a dense numpy forward recursion."""
 
-import numpy as np
-from scipy.stats import multivariate_normal
-
 from finger_synth.evaluation.reference_filters import FlatHMM
 from finger_synth.evaluation.reference_filters import HmmlearnForwardFilter
 from finger_synth.evaluation.reference_filters import LiteralForwardFilter
+import numpy as np
+from scipy.stats import multivariate_normal
 
 
 def _random_flat(rng, lengths, n_hand=3, n_finger=2):
@@ -47,40 +46,41 @@ def _random_flat(rng, lengths, n_hand=3, n_finger=2):
     phase = np.repeat(np.arange(len(lengths)) % 5, lengths)
     startprob = np.zeros(n)
     startprob[firsts] = 1 / len(firsts)
-    return FlatHMM(n_hand, startprob, np.array(rows), np.array(cols), np.array(probs),
-                   rng.normal(size=(n, dim)), covariances, phase)
+    means = rng.normal(size=(n, dim))
+    flat = FlatHMM.from_joint(n_hand, startprob, np.array(rows), np.array(cols),
+                              np.array(probs), means, covariances, phase)
+    return flat, means, covariances
 
 
-def _dense_reference(flat, stream):
+def _dense_reference(flat, means, covariances, stream):
     """Textbook filter: alpha_t = normalise((alpha_{t-1} A) * b(h_t)), then equation 9."""
     matrix = flat.dense_transitions()
     n_h = flat.n_hand
     alpha = None
     outputs = []
     for h in stream:
-        like = np.array([multivariate_normal(flat.means[j, :n_h],
-                                             flat.covariances[j, :n_h, :n_h]).pdf(h)
+        like = np.array([multivariate_normal(means[j, :n_h], covariances[j, :n_h, :n_h]).pdf(h)
                          for j in range(flat.n_states)])
         prior = flat.startprob if alpha is None else alpha @ matrix
         alpha = prior * like
         alpha /= alpha.sum()
         phase_post = np.bincount(flat.state_phase, alpha, minlength=5)
         best = np.argmax(phase_post)
-        out = np.zeros(flat.means.shape[1] - n_h)
+        out = np.zeros(means.shape[1] - n_h)
         for j in np.flatnonzero(flat.state_phase == best):
-            cov = flat.covariances[j]
+            cov = covariances[j]
             gain = cov[n_h:, :n_h] @ np.linalg.inv(cov[:n_h, :n_h])
-            out += alpha[j] * (flat.means[j, n_h:] + gain @ (h - flat.means[j, :n_h]))
+            out += alpha[j] * (means[j, n_h:] + gain @ (h - means[j, :n_h]))
         outputs.append((out / phase_post[best], phase_post))
     return outputs
 
 
 def test_literal_and_hmmlearn_match_the_dense_recursion():
     rng = np.random.default_rng(5)
-    flat = _random_flat(rng, [3, 4, 2, 5, 3, 4])
+    flat, means, covariances = _random_flat(rng, [3, 4, 2, 5, 3, 4])
     assert np.allclose(flat.dense_transitions().sum(axis=1), 1.0)
     stream = rng.normal(size=(25, 3))
-    expected = _dense_reference(flat, stream)
+    expected = _dense_reference(flat, means, covariances, stream)
     for filt in (LiteralForwardFilter(flat), HmmlearnForwardFilter(flat)):
         for h, (fingers, phase_post) in zip(stream, expected):
             got_fingers, got_phase = filt.filter(h)

@@ -14,12 +14,11 @@
 
 """Baselines on hand-made data where the right answer is known."""
 
+from finger_synth.evaluation import baselines
+from finger_synth.evaluation import scoring
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-
-from finger_synth.evaluation import baselines
-from finger_synth.evaluation import scoring
 
 
 def _smooth_map_data(rng, n):

@@ -14,10 +14,9 @@
 
 """Scoring functions on hand-made inputs whose figures are known."""
 
+from finger_synth.evaluation import scoring
 import numpy as np
 import pytest
-
-from finger_synth.evaluation import scoring
 
 
 def test_gestures_are_runs_of_equal_labels():
@@ -27,11 +26,16 @@ def test_gestures_are_runs_of_equal_labels():
         ('ok', 1, 3), ('wipe', 5, 8), ('ok', 8, 9)]
 
 
-def test_decision_is_majority_with_abstentions_and_first_class_on_ties():
+def test_decision_is_most_weight_with_abstentions_and_first_class_on_ties():
     classes = ['a', 'b', 'c']
-    assert scoring.decide_class(['', 'b', 'b', 'a', ''], classes) == 'b'
-    assert scoring.decide_class(['b', 'a'], classes) == 'a'
-    assert scoring.decide_class(['', 'zzz'], classes) == ''
+    one_hot = scoring.label_weights(['', 'b', 'b', 'a', ''], classes)
+    assert one_hot.shape == (5, 3) and one_hot.sum() == 3
+    assert scoring.decide_class(one_hot, classes) == 'b'
+    assert scoring.decide_class(scoring.label_weights(['b', 'a'], classes), classes) == 'a'
+    assert scoring.decide_class(scoring.label_weights(['', 'zzz'], classes), classes) == ''
+    # Weight, not frame count: two frames leaning 'a' lose to one frame sure of 'c'.
+    weights = [[0.4, 0.3, 0.3], [0.4, 0.3, 0.3], [0.0, 0.0, 1.0]]
+    assert scoring.decide_class(weights, classes) == 'c'
 
 
 def test_confusion_rows_are_rates_and_unassigned_counted_apart():
@@ -83,11 +87,13 @@ def test_method_score_accumulates_takes():
     score = scoring.MethodScore(classes, 1 / 30)
     truth = np.zeros((6, 20))
     gestures = [scoring.Gesture('t', 'a', 0, 3), scoring.Gesture('t', 'b', 3, 6)]
-    row = score.add_take('t', truth + np.radians(2.0), truth, np.arange(6),
-                         ['a', 'a', 'b', 'a', 'a', ''], gestures)
+    weights = scoring.label_weights(['a', 'a', 'b', 'a', 'a', ''], classes)
+    row = score.add_take('t', truth + np.radians(2.0), truth, np.arange(6), weights, gestures)
     assert row['correct'] == 1 and row['gestures'] == 2
     summary = score.summary()
     assert summary['estimation_rate'] == pytest.approx(0.5)
     assert summary['confusion'] == [[1.0, 0.0], [1.0, 0.0]]
     assert summary['finger_rmse_deg'] == pytest.approx(2.0)
     assert score.summary(with_classes=False)['estimation_rate'] is None
+    with pytest.raises(ValueError, match='class_weights'):
+        score.add_take('t', truth, truth, np.arange(6), weights[:, :1], gestures)

@@ -46,15 +46,16 @@ class FlatHMM:
     """
     A hierarchical HMM flattened to one state space of S frame-states.
 
-    :ivar n_hand: number of hand features (the first ``n_hand`` of D joint dimensions).
+    :ivar n_hand: H, the number of hand features.
     :ivar startprob: (S,) initial state distribution.
     :ivar trans_from: (E,) int, source state of each non-zero transition.
     :ivar trans_to: (E,) int, target state of each non-zero transition.
     :ivar trans_prob: (E,) probability of each transition; rows sum to 1.
-    :ivar means: (S, D) joint means [h, f].
-    :ivar covariances: (S, D, D) joint covariances.
+    :ivar hand_means: (S, H) hand means of the joint Gaussians.
+    :ivar hand_covariances: (S, H, H) hand blocks of the joint covariances.
+    :ivar offsets: (S, F) conditional finger mean offsets (radians), eq. 6.
+    :ivar gains: (S, F, H) regression gains S_fh S_hh^-1, eq. 6.
     :ivar state_phase: (S,) int phase 0..4 of each state.
-
     """
 
     n_hand: int
@@ -62,8 +63,10 @@ class FlatHMM:
     trans_from: np.ndarray
     trans_to: np.ndarray
     trans_prob: np.ndarray
-    means: np.ndarray
-    covariances: np.ndarray
+    hand_means: np.ndarray
+    hand_covariances: np.ndarray
+    offsets: np.ndarray
+    gains: np.ndarray
     state_phase: np.ndarray
 
     @property
@@ -77,20 +80,69 @@ class FlatHMM:
         np.add.at(matrix, (self.trans_from, self.trans_to), self.trans_prob)
         return matrix
 
+    @classmethod
+    def from_joint(cls, n_hand, startprob, trans_from, trans_to, trans_prob, means,
+                   covariances, state_phase):
+        """
+        Build from joint Gaussians over [h, f] (means (S, D), covariances (S, D, D)).
+
+        The regression of equations 5 to 7 is derived here with a plain inverse.
+        """
+        s_hh = covariances[:, :n_hand, :n_hand]
+        gains = covariances[:, n_hand:, :n_hand] @ np.linalg.inv(s_hh)
+        offsets = means[:, n_hand:] - np.einsum('sfh,sh->sf', gains, means[:, :n_hand])
+        return cls(n_hand, startprob, trans_from, trans_to, trans_prob, means[:, :n_hand],
+                   s_hh, offsets, gains, state_phase)
+
+    @classmethod
+    def from_hhmm(cls, hhmm):
+        """
+        Flatten a fitted :class:`finger_synth.learn.hhmm.HierarchicalHMM`.
+
+        The transitions are read by pushing each unit vector through the model's own
+        ``predict_step`` (O(S^2) time, O(S) memory), so this copy can never drift from the
+        estimator's semantics.
+        """
+        n_states = hhmm.n_states_
+        rows, cols, probs = [], [], []
+        unit = np.zeros(n_states)
+        for i in range(n_states):
+            unit[i] = 1.0
+            row = hhmm.predict_step(unit)
+            unit[i] = 0.0
+            targets = np.flatnonzero(row)
+            rows.append(np.full(len(targets), i))
+            cols.append(targets)
+            probs.append(row[targets])
+        ctype = hhmm.covariance_type
+        cov = hhmm.hand_covariances_
+        if ctype == 'diag':
+            hand_cov = np.zeros((n_states,) + cov.shape[1:] * 2)
+            index = np.arange(cov.shape[1])
+            hand_cov[:, index, index] = cov
+        elif ctype == 'tied':
+            hand_cov = cov[hhmm.state_submodel_]
+        elif ctype == 'tied_phase':
+            hand_cov = cov[hhmm.state_phase_]
+        else:
+            hand_cov = cov
+        gains = hhmm.gains_ if hhmm.gain_type == 'state' else \
+            hhmm.gains_[hhmm.state_submodel_]
+        return cls(int(hhmm.n_hand_features), hhmm.start_probability(),
+                   np.concatenate(rows), np.concatenate(cols), np.concatenate(probs),
+                   hhmm.means_[:, :int(hhmm.n_hand_features)], hand_cov, hhmm.offsets_,
+                   gains, np.asarray(hhmm.state_phase_))
+
     def conditional(self):
         """
-        Return the per-state terms of equations 5 to 7.
+        Return the per-state terms of the recursion and of equations 5 to 7.
 
-        :return: (hand means (S, n_h), hand precisions (S, n_h, n_h), log-dets (S,),
-            finger means (S, n_f), regression gains (S, n_f, n_h)).
+        :return: (hand means (S, H), hand precisions (S, H, H), log-dets (S,),
+            offsets (S, F), gains (S, F, H)).
         """
-        n_h = self.n_hand
-        s_hh = self.covariances[:, :n_h, :n_h]
-        s_fh = self.covariances[:, n_h:, :n_h]
-        precision = np.linalg.inv(s_hh)
-        _, logdet = np.linalg.slogdet(s_hh)
-        gain = s_fh @ precision
-        return self.means[:, :n_h], precision, logdet, self.means[:, n_h:], gain
+        precision = np.linalg.inv(self.hand_covariances)
+        _, logdet = np.linalg.slogdet(self.hand_covariances)
+        return self.hand_means, precision, logdet, self.offsets, self.gains
 
 
 class LiteralForwardFilter:
@@ -99,12 +151,12 @@ class LiteralForwardFilter:
     def __init__(self, flat):
         """Precompute predecessor lists and per-state Gaussian terms from ``flat``."""
         self.flat = flat
-        mean_h, precision, logdet, mean_f, gain = flat.conditional()
+        mean_h, precision, logdet, offsets, gains = flat.conditional()
         self._mean_h = list(mean_h)
         self._precision = list(precision)
         self._log_norm = [-0.5 * (ld + flat.n_hand * math.log(2 * math.pi)) for ld in logdet]
-        self._mean_f = list(mean_f)
-        self._gain = list(gain)
+        self._offset = list(offsets)
+        self._gain = list(gains)
         self._phase = [int(p) for p in flat.state_phase]
         self._predecessors = [[] for _ in range(flat.n_states)]
         for i, j, p in zip(flat.trans_from, flat.trans_to, flat.trans_prob):
@@ -142,10 +194,10 @@ class LiteralForwardFilter:
             phase_posterior[self._phase[j]] += alpha[j]
         self.alpha = alpha
         best = max(range(N_PHASES), key=lambda k: phase_posterior[k])
-        fingers = np.zeros(len(self._mean_f[0]))
+        fingers = np.zeros(len(self._offset[0]))
         for j in range(n):
             if self._phase[j] == best and alpha[j] > 0.0:
-                fingers += alpha[j] * (self._mean_f[j] + self._gain[j] @ (h - self._mean_h[j]))
+                fingers += alpha[j] * (self._offset[j] + self._gain[j] @ h)
         return fingers / phase_posterior[best], np.array(phase_posterior)
 
 
@@ -156,17 +208,16 @@ class HmmlearnForwardFilter:
         """Build a full-covariance GaussianHMM over the hand features of ``flat``."""
         from hmmlearn.hmm import GaussianHMM
         self.flat = flat
-        n_h = flat.n_hand
         model = GaussianHMM(n_components=flat.n_states, covariance_type='full',
                             init_params='', params='', implementation='log')
-        model.n_features = n_h
+        model.n_features = flat.n_hand
         model.startprob_ = np.asarray(flat.startprob, dtype=float)
         model.transmat_ = flat.dense_transitions()
-        model.means_ = flat.means[:, :n_h]
-        model.covars_ = flat.covariances[:, :n_h, :n_h]
+        model.means_ = flat.hand_means
+        model.covars_ = flat.hand_covariances
         self.model = model
-        _, _, _, self._mean_f, self._gain = flat.conditional()
-        self._mean_h = flat.means[:, :n_h]
+        self._offset = flat.offsets
+        self._gain = flat.gains
         self._phase = np.asarray(flat.state_phase)
         self.reset()
 
@@ -189,7 +240,6 @@ class HmmlearnForwardFilter:
         best = int(np.argmax(phase_posterior))
         inside = self._phase == best
         weights = self.posterior[inside]
-        conditional = self._mean_f[inside] + np.einsum(
-            'sfh,sh->sf', self._gain[inside], h - self._mean_h[inside])
+        conditional = self._offset[inside] + np.einsum('sfh,h->sf', self._gain[inside], h)
         fingers = weights @ conditional / max(weights.sum(), 1e-300)
         return fingers, phase_posterior

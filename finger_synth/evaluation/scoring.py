@@ -16,11 +16,14 @@
 Figures of merit for synthesized finger motion: estimation rate, angle error, smoothness.
 
 The decision rule of the estimation rate is fixed here and nowhere else: a labelled gesture
-is *estimated as* the class that labels the output's source (the sub-model, neighbour or
-matched segment the output came from) on most of the gesture's labelled frames. Frames whose
-source carries no class (an unlabelled sub-model, a held output after a lost frame) abstain;
-a gesture on which every frame abstains is *unassigned* and counts as wrong. Ties go to the
-class named first in ``classes``, so the rule is deterministic.
+is *estimated as* the class holding most output weight summed over the gesture's labelled
+frames. A frame's output weight is spread over the sources its output came from: for the
+HHMM the normalised posterior of the sub-models whose states make the output (those of the
+likeliest phase for equation 9, all for the mixture), each sub-model voting for its class
+label; for the k-NN baseline 1 for the neighbours' majority class; for the segment
+search 1 for the matched segment. Weight on unlabelled sources abstains, and so does a
+frame with held output (lost input). A gesture on which every frame abstains is *unassigned* and counts as wrong.
+Ties go to the class named first in ``classes``, so the rule is deterministic.
 """
 
 from dataclasses import dataclass
@@ -61,25 +64,35 @@ def gestures_from_frame_labels(take, frame_labels):
     return gestures
 
 
-def decide_class(source_labels, classes):
+def label_weights(labels, classes):
     """
-    Return the class holding most of ``source_labels`` (``''`` abstains), or ``''``.
+    Return one-hot class weights (n, C) for per-frame source labels (n,) of str.
 
-    :param source_labels: sequence (n,) of str, the class of the output's source per frame.
-    :param classes: list of the known class names; labels outside it abstain.
-
-    :return: the winning class name, ``''`` when every frame abstains.
-
+    A label outside ``classes`` (e.g. ``''``) gives a zero row: the frame abstains.
     """
-    counts = np.zeros(len(classes), dtype=np.int64)
     index = {name: i for i, name in enumerate(classes)}
-    for label in source_labels:
-        i = index.get(str(label))
-        if i is not None:
-            counts[i] += 1
-    if counts.sum() == 0:
+    weights = np.zeros((len(labels), len(classes)))
+    for row, label in enumerate(labels):
+        column = index.get(str(label))
+        if column is not None:
+            weights[row, column] = 1.0
+    return weights
+
+
+def decide_class(class_weights, classes):
+    """
+    Return the class holding most output weight summed over a gesture's frames, or ``''``.
+
+    :param class_weights: (n, C) output weight per frame and class (a row of zeros
+        abstains; rows need not sum to one).
+    :param classes: list (C,) of class names, the column order; ties go to the first.
+    :return: the winning class name, ``''`` when every frame abstains.
+    """
+    class_weights = np.asarray(class_weights, dtype=float).reshape(-1, len(classes))
+    totals = class_weights.sum(axis=0)
+    if not np.any(totals > 0):
         return ''
-    return classes[int(np.argmax(counts))]
+    return classes[int(np.argmax(totals))]
 
 
 def confusion_matrix(true_labels, estimated_labels, classes):
@@ -212,7 +225,7 @@ class MethodScore:
         self.jerk_truth = 0.0
         self.per_take = []
 
-    def add_take(self, take, estimated, truth, frame_index, source_labels, gestures):
+    def add_take(self, take, estimated, truth, frame_index, class_weights, gestures):
         """
         Score one held-out take.
 
@@ -220,14 +233,17 @@ class MethodScore:
         :param estimated: (T, n_finger) radians, the method's output per received frame.
         :param truth: (T, n_finger) radians, ground truth on the same frames.
         :param frame_index: (T,) int, source frame number of each row.
-        :param source_labels: (T,) str, class of the output's source per row ('' abstains).
+        :param class_weights: (T, C) output weight per row and class (zeros abstain).
         :param gestures: list of :class:`Gesture` of this take (frame numbers of the source).
 
         :return: dict, the take's row for the report.
 
         """
         frame_index = np.asarray(frame_index)
-        source_labels = np.asarray(source_labels, dtype=object)
+        class_weights = np.asarray(class_weights, dtype=float)
+        if class_weights.shape != (len(frame_index), len(self.classes)):
+            raise ValueError('class_weights: expected shape (%d, %d), got %s'
+                             % (len(frame_index), len(self.classes), class_weights.shape))
         errors = per_frame_error_deg(estimated, truth)
         self.frame_errors.append(errors)
         est_jerk, _ = squared_jerk_sum(estimated, frame_index, self.dt)
@@ -238,7 +254,7 @@ class MethodScore:
         decided = []
         for gesture in gestures:
             inside = (frame_index >= gesture.start) & (frame_index < gesture.end)
-            estimated_class = decide_class(source_labels[inside], self.classes)
+            estimated_class = decide_class(class_weights[inside], self.classes)
             self.true_labels.append(gesture.label)
             self.estimated_labels.append(estimated_class)
             decided.append([gesture.label, estimated_class])

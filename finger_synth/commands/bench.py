@@ -1,0 +1,92 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``bench``: per-frame cost against model size, beside a literal loop and hmmlearn."""
+
+import json
+import os
+import sys
+
+HELP = 'measure per-frame filter cost against number of segments (paper table 2)'
+
+DEFAULT_SEGMENTS = '2,4,8,16,32,64,128,256,512'
+DEFAULT_LARGE = '2048,8192,32768'
+
+
+def _sizes(text):
+    try:
+        values = [int(part) for part in text.split(',') if part.strip()]
+    except ValueError:
+        raise ValueError('expected comma-separated integers, got %r' % text) from None
+    if any(v < 1 for v in values):
+        raise ValueError('segment counts must be >= 1, got %r' % text)
+    return values
+
+
+def add_arguments(parser):
+    """Add the bench options to ``parser``."""
+    parser.add_argument('--segments', default=DEFAULT_SEGMENTS,
+                        help='sizes run by all implementations (default %(default)s)')
+    parser.add_argument('--large-segments', default=DEFAULT_LARGE,
+                        help='sizes run by finger_synth only; "" for none '
+                             '(default %(default)s)')
+    parser.add_argument('--frames-per-segment', type=int, default=20,
+                        help='frame-states per sub-model (default %(default)s)')
+    parser.add_argument('--hand-features', type=int, default=20,
+                        help='hand features per frame (default %(default)s, as the default '
+                             'feature specification)')
+    parser.add_argument('--frames', type=int, default=300,
+                        help='frames timed per size for finger_synth (default %(default)s)')
+    parser.add_argument('--reference-frames', type=int, default=20,
+                        help='frames timed per size for each reference (default %(default)s)')
+    parser.add_argument('--reference-seconds', type=float, default=15.0,
+                        help='time budget per reference and size (default %(default)s)')
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--report', metavar='BENCH.json', help='write the rows as JSON here')
+    parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
+
+
+def run(args):
+    """Run the benchmark on one thread, print the table, write the JSON; return 0."""
+    for name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+        os.environ.setdefault(name, '1')
+    from threadpoolctl import threadpool_limits
+
+    from finger_synth.evaluation import bench
+    try:
+        segments = _sizes(args.segments)
+        large = _sizes(args.large_segments)
+    except ValueError as error:
+        print('bench: %s' % error, file=sys.stderr)
+        return 2
+    with threadpool_limits(limits=1):
+        result = bench.run_bench(
+            segments, large, frames_per_segment=args.frames_per_segment,
+            n_hand=args.hand_features, n_frames=args.frames,
+            reference_frames=args.reference_frames,
+            reference_seconds=args.reference_seconds, seed=args.seed,
+            progress=not args.quiet)
+    print(bench.format_table(result))
+    fit = bench.linear_fit(result['rows'])
+    if fit is not None:
+        result['finger_synth_linear_fit'] = {
+            'intercept_ms': fit[0], 'ms_per_1000_states': fit[1] * 1e3,
+            'worst_relative_residual': fit[2]}
+        print('finger_synth median ms ~ %.3f + %.4f per 1000 states (worst residual %.0f %%)'
+              % (fit[0], fit[1] * 1e3, fit[2] * 100))
+    if args.report:
+        with open(args.report, 'w') as stream:
+            json.dump(result, stream, indent=1)
+            stream.write('\n')
+    return 0
