@@ -75,7 +75,7 @@ def message(frame, stamp_ns=None, drop=(), nan=(), prefix='', sensor_frame='kine
 
 
 def as_received(frame):
-    """Return the frame as the node sees it: through the bridge's TF layout, time from the stamp."""
+    """Return the frame as the node sees it: via the bridge's TF layout, time from the stamp."""
     plain = [(t.parent, t.child, t.translation, t.rotation) for t in message(frame)]
     return frame_from_transforms(plain, frame.body_id, time=stamp_of(frame) * 1e-9)
 
