@@ -39,6 +39,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 _AXES = ('X', 'Y', 'Z')
+# Deeper nesting than any body needs would only exhaust the parser's recursion.
+_MAX_DEPTH = 256
 _CHANNEL_RE = re.compile(r'^([XYZ])(position|rotation)$', re.IGNORECASE)
 
 
@@ -367,10 +369,16 @@ def _parse_hierarchy(path, lines, scale):
 
     def offset(what):
         toks.expect('OFFSET')
-        return [toks.number(f'{what} OFFSET') * scale for _ in range(3)]
-
-    def joint(parent):
         line = toks.line()
+        values = [toks.number(f'{what} OFFSET') * scale for _ in range(3)]
+        if not all(math.isfinite(v) for v in values):
+            raise BVHError(path, line, f'{what} OFFSET overflows after scale {scale}')
+        return values
+
+    def joint(parent, depth):
+        line = toks.line()
+        if depth > _MAX_DEPTH:
+            raise BVHError(path, line, f'joints nested deeper than {_MAX_DEPTH}')
         name = toks.take('joint name')
         if name in ('{', '}'):
             raise BVHError(path, line, f'expected a joint name, got {name!r}')
@@ -403,7 +411,7 @@ def _parse_hierarchy(path, lines, scale):
             if tok == '}':
                 return
             if tok == 'JOINT':
-                joint(j)
+                joint(j, depth + 1)
             elif tok == 'End':
                 toks.expect('Site')
                 if j in end_sites:
@@ -416,7 +424,7 @@ def _parse_hierarchy(path, lines, scale):
                                f'got {tok!r}')
 
     toks.expect('ROOT')
-    joint(-1)
+    joint(-1, 0)
     if toks.peek() is not None:
         tok, line = toks.items[toks.pos]
         if tok == 'ROOT':
@@ -439,12 +447,13 @@ def _header_value(path, line_no, text, key):
 
 def _diagnose_rows(path, lines, first_line, n_frames, n_channels):
     """Find the first bad MOTION line (slow; only called once the fast parse failed)."""
-    rows = 0
+    rows, next_line = 0, first_line
     for i, text in enumerate(lines):
         fields = text.split()
         if not fields:
             continue
         line_no = first_line + i
+        next_line = line_no + 1
         if rows == n_frames:
             raise BVHError(path, line_no, f'more frame lines than Frames: {n_frames}')
         if len(fields) != n_channels:
@@ -459,9 +468,20 @@ def _diagnose_rows(path, lines, first_line, n_frames, n_channels):
                 raise BVHError(path, line_no, f'value {k + 1}: {field!r} is not finite')
         rows += 1
     if rows < n_frames:
-        raise BVHError(path, first_line + len(lines) - 1,
+        raise BVHError(path, next_line,
                        f'MOTION block truncated: Frames: {n_frames}, found {rows} frame lines')
     raise BVHError(path, first_line, 'unreadable MOTION block')
+
+
+def _row_line(data, first_line, row):
+    """Return the line number of frame ``row`` (0-based) in the frame lines ``data``."""
+    seen = -1
+    for i, text in enumerate(data.split('\n')):
+        if text.strip():
+            seen += 1
+            if seen == row:
+                return first_line + i
+    return None
 
 
 def _parse_frames(path, data, first_line, n_frames, n_channels):
@@ -561,6 +581,10 @@ def read_bvh(path, scale=1.0):
                 for k, c in enumerate(skeleton.channels[j]) if c.endswith('position')]
     if scale != 1.0 and pos_cols:
         values[:, pos_cols] *= scale
+        bad_rows = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if bad_rows.size:
+            line = _row_line(text[pos + 1:], time_line + 1, int(bad_rows[0]))
+            raise BVHError(path, line, f'position value overflows after scale {scale}')
     return Motion(skeleton, frame_time, values)
 
 
