@@ -308,13 +308,30 @@ def chain_samples(representative, members, hands, fingers, wrists, member_finger
     return [np.asarray(r) for r in rows]
 
 
-def majority_label(labels):
-    """Most common non-empty label ('' when none; ties go to the alphabetically first)."""
+def majority_label(labels, include_empty=False):
+    """
+    Return the most common label; ties go to the alphabetically first non-empty one.
+
+    Parameters
+    ----------
+    labels : iterable of str
+        '' means unlabelled.
+    include_empty : bool
+        Let '' win when unlabelled items are the majority (else '' only when none is
+        labelled).
+
+    Returns
+    -------
+    str
+
+    """
     counts = {}
     for label in labels:
-        if label:
+        if label or include_empty:
             counts[label] = counts.get(label, 0) + 1
     if not counts:
         return ''
     best = max(counts.values())
-    return min(label for label, count in counts.items() if count == best)
+    winners = sorted(label for label, count in counts.items() if count == best)
+    named = [label for label in winners if label]
+    return named[0] if named else ''

@@ -33,7 +33,7 @@ the last reset, so a tall and a short performer give comparable numbers without 
 
 Mirroring. With ``mirror_left=True`` (default) the left hand's vectors have their lateral
 (``y``) component negated, so a left-arm feature means the same thing as the right-arm one
-(positive ``y`` = away from the body). Each hand still gets its own model.
+(negative ``y`` = away from the body, for either arm). Each hand still gets its own model.
 
 The feature groups, in this order (names for each column from :meth:`HandFeatureSpec.names`):
 

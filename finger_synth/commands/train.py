@@ -1,0 +1,105 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``train``: BVH takes (+ labels.csv) in, a finger model file out (paper sections 3-4)."""
+
+import json
+import os
+import sys
+
+HELP = 'train a finger model from BVH takes (segments, clusters, hierarchical HMM)'
+
+
+def add_arguments(parser):
+    """Add the train options to ``parser``."""
+    parser.add_argument('data_dirs', nargs='+', metavar='DATA_DIR',
+                        help='directory of BVH takes with an optional labels.csv (or .bvh '
+                             'files)')
+    parser.add_argument('--out', required=True, metavar='MODEL',
+                        help='model file to write (.npz)')
+    parser.add_argument('--skeleton', default=None, metavar='PRESET|YAML',
+                        help='joint mapping: a preset (vicon, mixamo) or a YAML file '
+                             '(default: detect the preset from the joint names)')
+    parser.add_argument('--hands', choices=('right', 'left', 'both'), default='both',
+                        help='which hands to model (default %(default)s)')
+    parser.add_argument('--static-threshold', type=float, default=None, metavar='SPEED',
+                        help='wrist speed below which a hand is static (phase P3), arm '
+                             'lengths per second (default 0.12)')
+    parser.add_argument('--min-length', type=int, default=None, metavar='FRAMES',
+                        help='shortest segment in frames at 30 Hz (default 4)')
+    parser.add_argument('--max-clusters', type=int, default=None, metavar='K',
+                        help='largest number of clusters tried per phase (default 12)')
+    parser.add_argument('--member-fingers', choices=('own', 'representative'), default=None,
+                        help="'representative' trains each state on the representative's "
+                             "fingers only (the paper's single output per cluster); "
+                             "default 'own'")
+    parser.add_argument('--scale', type=float, default=None,
+                        help='BVH units to metres (default: 1, or 0.01 for centimetre files)')
+    parser.add_argument('--seed', type=int, default=None, help='k-means seed (default 0)')
+    parser.add_argument('--params', default=None, metavar='JSON',
+                        help='JSON file of training parameters (TrainingParams fields); the '
+                             'options above override it')
+    parser.add_argument('--summary-json', default=None, metavar='PATH',
+                        help='also write the training summary as JSON')
+    parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
+
+
+def _params(args):
+    params = {}
+    if args.params:
+        try:
+            with open(args.params, encoding='utf-8') as stream:
+                params = json.load(stream)
+        except OSError as error:
+            raise ValueError(f'{args.params}: cannot read: {error.strerror or error}') from None
+        except json.JSONDecodeError as error:
+            raise ValueError(f'{args.params}:{error.lineno}: not valid JSON: {error.msg}') \
+                from None
+        if not isinstance(params, dict):
+            raise ValueError(f'{args.params}: expected a JSON object of parameters')
+    overrides = {'static_threshold': args.static_threshold, 'min_length': args.min_length,
+                 'max_clusters': args.max_clusters, 'member_fingers': args.member_fingers,
+                 'scale': args.scale, 'seed': args.seed}
+    params.update({k: v for k, v in overrides.items() if v is not None})
+    return params
+
+
+def run(args):
+    """Train, write the model, print the summary; return 0, or 2 on bad input."""
+    from finger_synth.learn import training
+    from finger_synth.learn.model_file import save_model
+
+    out_dir = os.path.dirname(os.path.abspath(args.out))
+    if not os.path.isdir(out_dir):
+        print(f'train: error: {out_dir}: output directory does not exist', file=sys.stderr)
+        return 2
+    try:
+        params = training.TrainingParams.from_dict(_params(args))
+        model = training.train(args.data_dirs, skeleton=args.skeleton, hands=args.hands,
+                               params=params, progress=not args.quiet)
+    except (ValueError, OSError) as error:
+        print(f'train: error: {error}', file=sys.stderr)
+        return 2
+    try:
+        save_model(model, args.out)
+    except (ValueError, OSError) as error:
+        print(f'train: error: cannot write {args.out}: {error}', file=sys.stderr)
+        return 2
+    summary = model.metadata['summary']
+    print(training.format_summary(summary))
+    print(f'model: {args.out}')
+    if args.summary_json:
+        with open(args.summary_json, 'w', encoding='utf-8') as stream:
+            stream.write(training.summary_json(summary) + '\n')
+    return 0
