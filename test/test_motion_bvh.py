@@ -14,12 +14,11 @@
 
 """BVH reader and writer: layouts, conventions, round trip and the errors of malformed files."""
 
+from finger_synth.motion.bvh import BVHError, Motion, read_bvh, Skeleton, write_bvh
+from finger_synth.motion.reference_rig import reference_skeleton
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-
-from finger_synth.motion.bvh import BVHError, Motion, read_bvh, Skeleton, write_bvh
-from finger_synth.motion.reference_rig import reference_skeleton
 
 # Odd channel orders, a 6-channel joint, a joint with a single rotation channel, End Sites,
 # centimetres. Line numbers matter to the error tests: MOTION is line 30, frames 33 and 34.
@@ -105,7 +104,8 @@ def test_scale_multiplies_offsets_end_sites_and_positions_only(mixed_path):
     np.testing.assert_allclose(metres.skeleton.end_sites[2], raw.skeleton.end_sites[2] * 0.01)
     position_cols = [1, 2, 3, 9, 10, 11]
     rotation_cols = [c for c in range(16) if c not in position_cols]
-    np.testing.assert_allclose(metres.values[:, position_cols], raw.values[:, position_cols] * 0.01)
+    np.testing.assert_allclose(metres.values[:, position_cols],
+                               raw.values[:, position_cols] * 0.01)
     np.testing.assert_array_equal(metres.values[:, rotation_cols], raw.values[:, rotation_cols])
 
 

@@ -26,9 +26,8 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-
 from finger_synth.motion.bvh import Motion, read_bvh, Skeleton, write_bvh
+import numpy as np
 
 
 def synthetic_motion(n_frames, n_joints, seed=0):

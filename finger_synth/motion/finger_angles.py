@@ -47,11 +47,10 @@ the one-axis joints (PIP, DIP, thumb MCP and IP). ``finger_local_rotations`` is 
 (with zero twist).
 """
 
-import numpy as np
-from scipy.spatial.transform import Rotation
-
 from finger_synth.motion.kinematics import rest_positions
 from finger_synth.motion.mapping import FINGERS
+import numpy as np
+from scipy.spatial.transform import Rotation
 
 FINGER_JOINTS = (
     'thumb_cmc_abd', 'thumb_cmc_flex', 'thumb_mcp', 'thumb_ip',

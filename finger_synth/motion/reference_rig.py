@@ -20,9 +20,8 @@ T-pose with palms down. Used by tests and as a default rig; ``limb_scale`` and
 ``hand_scale`` vary the body proportions.
 """
 
-import numpy as np
-
 from finger_synth.motion.bvh import Skeleton
+import numpy as np
 
 # Finger joint offsets of the LEFT hand, in the hand frame: joint 1 from the wrist, then
 # joints 2, 3 and the tip, each from the one before. The right hand mirrors x.

@@ -24,10 +24,9 @@ single axis.
 
 import math
 
+from finger_synth.motion.bvh import Motion, quaternions_to_euler
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
-
-from finger_synth.motion.bvh import Motion, quaternions_to_euler
 
 
 def resample_times(n_frames, frame_time, fps):
