@@ -1,0 +1,191 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Record a mocap take through the simulated sensor as a rosbag2, as the live graph would see it.
+
+Topics (all stamped with the sensor time, ``start_stamp_ns`` + frame time):
+
+- ``/tf_static``: the sensor mount ``world_frame -> sensor_frame`` (transient-local);
+- ``/tf``: one TFMessage per sensor frame, the bridge's exact conversion
+  (:func:`finger_synth.sensor.tf_layout.skeleton_transforms`): frames ``<joint>_<body_id>``,
+  untracked joints left out, dropped frames absent;
+- ``/skeleton_markers``: the skeleton as a MarkerArray (:mod:`finger_synth.bags.markers`);
+- ``/finger_joint_states_ground_truth``: the take's own finger angles (both hands, the URDF's
+  ``lh_*``/``rh_*`` names) at every 30 Hz frame, for comparison with the synthesized output.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+import sys
+
+from finger_synth.bags.markers import skeleton_markers
+from finger_synth.bags.writer import BagRecorder
+from finger_synth.motion.bvh import read_bvh
+from finger_synth.motion.finger_angles import finger_angles, joint_names
+from finger_synth.motion.mapping import resolve_mapping
+from finger_synth.motion.resample import resample
+from finger_synth.sensor.projection import CameraPose, project_to_sensor
+from finger_synth.sensor.simulator import KINECT_RATE, SensorNoise, SimulatedSensor
+from finger_synth.sensor.tf_layout import DEFAULT_SENSOR_FRAME, skeleton_transforms
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+# 2026-01-01T00:00:00Z: a fixed, non-zero start keeps bags reproducible (stamp 0 means
+# "latest" to tf2 lookups).
+DEFAULT_START_STAMP_NS = 1_767_225_600 * 10**9
+GROUND_TRUTH_TOPIC = '/finger_joint_states_ground_truth'
+MARKER_TOPIC = '/skeleton_markers'
+HANDS = ('left', 'right')
+
+
+@dataclass
+class RecordedTake:
+    """What :func:`record_take` wrote: the bag path and per-topic counts, plus the data."""
+
+    path: Path
+    counts: dict
+    sensor_frames: int
+    truth_frames: int
+    start_stamp_ns: int
+    truth_times: np.ndarray = field(repr=False)
+    truth: dict = field(repr=False)
+    sensor: object = field(repr=False)
+
+
+def mount_transform(world_frame, sensor_frame, xyz, rpy):
+    """
+    Return the static sensor mount as one ``(parent, child, translation, rotation)`` tuple.
+
+    Parameters
+    ----------
+    world_frame
+        parent frame (e.g. ``'world'``).
+    sensor_frame
+        the sensor's REP 103 frame.
+    xyz
+        (3,) metres, sensor origin in the world frame.
+    rpy
+        (3,) radians, roll, pitch, yaw (fixed axes x, y, z, as in URDF and tf2).
+
+    """
+    quaternion = Rotation.from_euler('xyz', np.asarray(rpy, dtype=float)).as_quat()
+    return (world_frame, sensor_frame, np.asarray(xyz, dtype=float).reshape(3), quaternion)
+
+
+def ground_truth(motion, mapping, rate=KINECT_RATE):
+    """
+    Return the take's finger angles at the sensor rate.
+
+    Parameters
+    ----------
+    motion
+        the mocap take (any frame rate).
+    mapping
+        its SkeletonMapping.
+    rate
+        output rate, Hz.
+
+    Returns
+    -------
+    (times (K,) seconds from the first frame, {'left': (K, 20), 'right': (K, 20)} radians)
+
+    """
+    resampled = resample(motion, rate)
+    times = np.arange(resampled.n_frames) / rate
+    return times, {side: finger_angles(resampled, mapping, side) for side in HANDS}
+
+
+def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
+                noise=None, seed=0, camera=CameraPose(), sensor_frame=DEFAULT_SENSOR_FRAME,
+                world_frame='world', mount_xyz=None, mount_rpy=(0.0, 0.0, 0.0),
+                start_stamp_ns=DEFAULT_START_STAMP_NS, truth_topic=GROUND_TRUTH_TOPIC,
+                marker_topic=MARKER_TOPIC, progress=True):
+    """
+    Record ``bvh_path`` through the simulated sensor into a new bag directory ``out_dir``.
+
+    Parameters
+    ----------
+    bvh_path
+        the mocap take (BVH).
+    out_dir
+        bag directory to create (must not exist).
+    storage
+        ``'mcap'`` or ``'sqlite3'``.
+    scale
+        BVH unit scale (0.01 for centimetre files).
+    mapping
+        skeleton mapping spec for ``resolve_mapping`` (None: detect).
+    noise
+        SensorNoise (None: the simulator's defaults, near a Kinect v2).
+    seed
+        seed of the simulated sensor.
+    camera
+        CameraPose of the simulated sensor.
+    sensor_frame
+        parent frame of the skeleton frames.
+    world_frame
+        parent frame of the sensor mount on ``/tf_static``.
+    mount_xyz
+        (3,) metres; default ``(0, 0, camera.height)``.
+    mount_rpy
+        (3,) radians.
+    start_stamp_ns
+        stamp of the take's first frame (int, nanoseconds).
+    truth_topic
+        topic of the ground-truth JointState.
+    marker_topic
+        topic of the skeleton MarkerArray.
+    progress
+        report progress on stderr.
+
+    Returns
+    -------
+    RecordedTake
+
+    """
+    motion = read_bvh(bvh_path, scale=scale)
+    skeleton_mapping = resolve_mapping(mapping, motion.skeleton)
+    clean = project_to_sensor(resample(motion, KINECT_RATE), skeleton_mapping, camera)
+    sensor = SimulatedSensor(SensorNoise() if noise is None else noise, seed).apply(clean)
+    times, truth = ground_truth(motion, skeleton_mapping)
+    names = joint_names('left') + joint_names('right')
+    mount_xyz = (0.0, 0.0, camera.height) if mount_xyz is None else mount_xyz
+    start_stamp_ns = int(start_stamp_ns)
+
+    def stamp(t):
+        return start_stamp_ns + int(round(float(t) * 1e9))
+
+    with BagRecorder(out_dir, storage) as bag:
+        bag.write_tf(start_stamp_ns, [mount_transform(world_frame, sensor_frame, mount_xyz,
+                                                      mount_rpy)], static=True)
+        events = sorted([(stamp(t), 1, i) for i, t in enumerate(sensor.times)]
+                        + [(stamp(t), 0, k) for k, t in enumerate(times)])
+        for n, (stamp_ns, kind, index) in enumerate(events):
+            if kind == 0:
+                positions = np.concatenate([truth['left'][index], truth['right'][index]])
+                bag.write_joint_state(truth_topic, stamp_ns, names, positions)
+            else:
+                frame = sensor.frame(index)
+                transforms = skeleton_transforms(frame, sensor_frame)
+                if transforms:
+                    bag.write_tf(stamp_ns, transforms)
+                    bag.write_markers(marker_topic, stamp_ns,
+                                      skeleton_markers(stamp_ns, transforms, frame.body_id))
+            if progress and (n % 300 == 0 or n == len(events) - 1):
+                print(f'[bag] {Path(bvh_path).name}: {n + 1}/{len(events)} messages',
+                      file=sys.stderr, flush=True)
+        counts = dict(bag.counts)
+    return RecordedTake(Path(out_dir), counts, len(sensor), len(times), start_stamp_ns,
+                        times, truth, sensor)

@@ -1,0 +1,66 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``python -m finger_synth bag``: record a BVH take through the simulated sensor as a rosbag2."""
+
+import sys
+
+from finger_synth.bags.reader import bag_info
+from finger_synth.bags.take import DEFAULT_START_STAMP_NS, record_take
+from finger_synth.bags.writer import BagError, STORAGES
+
+HELP = 'record a BVH take through the simulated sensor as a rosbag2 (TF, markers, ground truth)'
+
+
+def add_arguments(parser):
+    """Add the bag command's options to ``parser``."""
+    parser.add_argument('--take', required=True, metavar='BVH', help='mocap take to record')
+    parser.add_argument('--out', required=True, metavar='BAG_DIR',
+                        help='bag directory to create (must not exist)')
+    parser.add_argument('--storage', choices=sorted(STORAGES), default='mcap',
+                        help='rosbag2 storage plugin (default: mcap)')
+    parser.add_argument('--scale', type=float, default=1.0,
+                        help='BVH unit scale, e.g. 0.01 for centimetres (default: 1)')
+    parser.add_argument('--mapping', default=None,
+                        help="skeleton mapping: preset ('vicon', 'mixamo') or YAML file "
+                             '(default: detect)')
+    parser.add_argument('--seed', type=int, default=0, help='simulated sensor seed')
+    parser.add_argument('--no-noise', action='store_true',
+                        help='a perfect sensor: no noise, no dropouts')
+    parser.add_argument('--sensor-frame', default='kinect_sensor',
+                        help='parent frame of the skeleton frames (default: kinect_sensor)')
+    parser.add_argument('--start-stamp', type=float, default=DEFAULT_START_STAMP_NS / 1e9,
+                        metavar='SECONDS', help='stamp of the first frame (default: '
+                        '2026-01-01T00:00:00Z)')
+
+
+def run(args):
+    """Record the take; print what the bag holds; return 0, or 1 with a message on error."""
+    from finger_synth.sensor.simulator import SensorNoise
+    try:
+        recorded = record_take(
+            args.take, args.out, storage=args.storage, scale=args.scale, mapping=args.mapping,
+            noise=SensorNoise.none() if args.no_noise else None, seed=args.seed,
+            sensor_frame=args.sensor_frame, start_stamp_ns=int(round(args.start_stamp * 1e9)))
+        info = bag_info(recorded.path)
+    except (OSError, ValueError) as error:
+        # BVHError, MappingError and BagError are ValueErrors naming the file.
+        print(f'bag: {error}', file=sys.stderr)
+        return 1
+    print(f'{info.path} ({info.storage}, rosbag2 format {info.version}): '
+          f'{info.message_count} messages, {(info.end_ns - info.start_ns) / 1e9:.2f} s')
+    for topic in info.topics.values():
+        durability = topic.qos[0].durability.name.lower() if topic.qos else '?'
+        print(f'  {topic.name:<36} {topic.msgtype:<34} {topic.count:>6}  {durability}')
+    return 0
