@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 
 @pytest.fixture(scope='module')
 def take(tmp_path_factory):
-    """A 2 s, 120 fps take: arms and fingers swinging with seeded amplitudes."""
+    """Write a 2 s, 120 fps take: arms and fingers swinging with seeded amplitudes."""
     skeleton = reference_skeleton()
     rng = np.random.default_rng(0)
     fps, n = 120, 240

@@ -18,7 +18,7 @@ import sys
 
 from finger_synth.bags.reader import bag_info
 from finger_synth.bags.take import DEFAULT_START_STAMP_NS, record_take
-from finger_synth.bags.writer import BagError, STORAGES
+from finger_synth.bags.writer import STORAGES
 
 HELP = 'record a BVH take through the simulated sensor as a rosbag2 (TF, markers, ground truth)'
 
