@@ -205,8 +205,11 @@ class FingerSynthNode(Node):
     def _on_tf(self, msg: TFMessage):
         started = time.perf_counter()
         try:
-            step = self.synthesizer.process(transforms_from_message(msg),
-                                            self.get_clock().now().nanoseconds)
+            # Absurd numbers (inf, 1e300) are input faults the core turns into invalid frames;
+            # numpy's warnings about them would only flood the log.
+            with np.errstate(all='ignore'):
+                step = self.synthesizer.process(transforms_from_message(msg),
+                                                self.get_clock().now().nanoseconds)
         except Exception as error:  # noqa: B902 - the node must outlive any bad message
             self._warn('internal', f'TF message skipped: {type(error).__name__}: {error}')
             return
@@ -215,7 +218,8 @@ class FingerSynthNode(Node):
     def _on_timer(self):
         started = time.perf_counter()
         try:
-            step = self.synthesizer.tick(self.get_clock().now().nanoseconds)
+            with np.errstate(all='ignore'):
+                step = self.synthesizer.tick(self.get_clock().now().nanoseconds)
         except Exception as error:  # noqa: B902 - the node must outlive any bad state
             self._warn('internal', f'tick failed: {type(error).__name__}: {error}')
             return

@@ -1,0 +1,359 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+finger_synth_node on the real middleware: a separate node process fed over DDS by this test.
+
+One node process serves the whole module; each fault uses its own body id so that the cases do
+not disturb each other. The model is a real HierarchicalHMM fitted on synthetic chains (the
+faults concern the node, not the model's accuracy; test_graph_* uses a trained one).
+"""
+
+import os
+from pathlib import Path
+import subprocess
+import sys
+import threading
+import time
+
+from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
+from finger_synth.learn.hhmm import make_synthetic_hhmm
+from finger_synth.learn.model import FingerModel
+from finger_synth.learn.model_file import load_model, save_model
+from finger_synth.motion.finger_angles import joint_names
+from finger_synth.sensor.tf_layout import frame_from_transforms, skeleton_transforms
+from finger_synth.synthesis.skeleton_motion import waving_frames
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
+from geometry_msgs.msg import TransformStamped  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from tf2_msgs.msg import TFMessage  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[1]
+RATE = 30.0
+SIDES = ('left', 'right')
+NAMES = joint_names('left') + joint_names('right')
+NODE_PARAMS = {'lost_timeout': 0.3, 'drop_timeout': 1.2, 'hold_time': 0.1,
+               'restart_jump': 1.0, 'warn_period': 0.5}
+
+
+def tf_message(transforms, stamp_ns):
+    msg = TFMessage()
+    for parent, child, translation, rotation in transforms:
+        t = TransformStamped()
+        t.header.stamp.sec, t.header.stamp.nanosec = divmod(int(stamp_ns), 10**9)
+        t.header.frame_id = parent
+        t.child_frame_id = child
+        (t.transform.translation.x, t.transform.translation.y,
+         t.transform.translation.z) = (float(v) for v in translation)
+        (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+         t.transform.rotation.w) = (float(v) for v in rotation)
+        msg.transforms.append(t)
+    return msg
+
+
+def ns_of(stamp):
+    return stamp.sec * 10**9 + stamp.nanosec
+
+
+class Harness:
+    """This test's own rclpy node: publishes /tf, records JointState and status by body."""
+
+    def __init__(self):
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('finger_synth_test_harness', context=self.context)
+        self.tf = self.node.create_publisher(TFMessage, '/tf', 100)
+        self.lock = threading.Lock()
+        self.states = {}
+        self.statuses = {}
+        self.node.create_subscription(JointState, '/finger_joint_states', self._on_state, 100)
+        self.node.create_subscription(DiagnosticArray, '/finger_synth/status', self._on_status,
+                                      100)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _on_state(self, msg):
+        body = int(msg.header.frame_id.rsplit('_', 1)[1])
+        with self.lock:
+            self.states.setdefault(body, []).append(
+                (ns_of(msg.header.stamp), list(msg.name), np.array(msg.position)))
+
+    def _on_status(self, msg):
+        with self.lock:
+            for status in msg.status:
+                body = int(status.hardware_id.rsplit('_', 1)[1])
+                self.statuses.setdefault(body, []).append(
+                    {kv.key: kv.value for kv in status.values})
+
+    def received(self, body):
+        with self.lock:
+            return list(self.states.get(body, []))
+
+    def status(self, body):
+        with self.lock:
+            return list(self.statuses.get(body, []))
+
+    def wait_for(self, predicate, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            time.sleep(0.02)
+        return False
+
+    def publish(self, transforms, stamp_ns, pace=True):
+        self.tf.publish(tf_message(transforms, stamp_ns))
+        if pace:
+            time.sleep(1.0 / RATE)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def start_node(model_path, log_path, **params):
+    args = [sys.executable, '-m', 'finger_synth.nodes.finger_synth_node', '--ros-args',
+            '--params-file', str(REPO / 'config' / 'finger_synth.yaml'),
+            '-p', f'model_path:={model_path}']
+    for name, value in params.items():
+        args += ['-p', f'{name}:={value}']
+    log = open(log_path, 'w')
+    process = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
+                               cwd=REPO)
+    process.log_file = log
+    return process
+
+
+def stop(process):
+    if process.poll() is None:
+        process.send_signal(2)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    process.log_file.close()
+
+
+@pytest.fixture(scope='module')
+def model_file(tmp_path_factory):
+    spec = HandFeatureSpec()
+    model = FingerModel(
+        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
+               for seed, side in enumerate(SIDES)},
+        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
+    path = tmp_path_factory.mktemp('node_model') / 'synthetic.npz'
+    save_model(model, path)
+    return path
+
+
+@pytest.fixture(scope='module')
+def graph(model_file, tmp_path_factory):
+    log_path = tmp_path_factory.mktemp('node_log') / 'finger_synth_node.log'
+    process = start_node(model_file, log_path, **NODE_PARAMS)
+    harness = Harness()
+    try:
+        matched = harness.wait_for(
+            lambda: harness.tf.get_subscription_count() > 0
+            and harness.node.count_publishers('/finger_joint_states') > 0, timeout=20.0)
+        assert matched, 'the node never appeared on /tf: ' + log_path.read_text()
+        yield harness, process, log_path
+    finally:
+        harness.close()
+        stop(process)
+
+
+def body_frames(n, body_id, seed, start_time=None):
+    start = time.time() if start_time is None else start_time
+    return waving_frames(n, body_id=body_id, seed=seed, start_time=start,
+                         lateral=0.5 * body_id)
+
+
+def stamp_ns(frame):
+    return int(round(frame.time * 1e9))
+
+
+def reference(model_file, frames_transforms):
+    """Core estimator output for what was sent: (stamp_ns, transforms) pairs of one body."""
+    model = load_model(model_file)
+    spec = HandFeatureSpec.from_dict(model.feature_spec)
+    columns = []
+    for side in SIDES:
+        stream = HandFeatureStream(side, spec)
+        estimator = model.estimator(side)
+        rows = []
+        for stamp, transforms, body in frames_transforms:
+            frame = frame_from_transforms(transforms, body, time=stamp * 1e-9)
+            rows.append(estimator.filter(stream.update(frame)).fingers)
+        columns.append(np.array(rows))
+    return np.concatenate(columns, axis=1)
+
+
+def send(harness, frames, edit=None):
+    """Publish frames at 30 Hz; ``edit(i, transforms)`` may change a frame's transforms."""
+    sent = []
+    for i, frame in enumerate(frames):
+        transforms = skeleton_transforms(frame)
+        if edit is not None:
+            transforms = edit(i, transforms)
+        harness.publish(transforms, stamp_ns(frame))
+        sent.append((stamp_ns(frame), transforms, frame.body_id))
+    return sent
+
+
+def test_outputs_equal_the_core_estimator_on_the_same_frames(graph, model_file):
+    harness, process, _ = graph
+    frames = body_frames(45, body_id=1, seed=1)
+    sent = send(harness, frames)
+    assert harness.wait_for(lambda: len(harness.received(1)) >= len(frames))
+    got = harness.received(1)
+    assert [g[0] for g in got] == [s[0] for s in sent]  # one per input frame, input stamps
+    assert all(g[1] == NAMES for g in got)
+    np.testing.assert_array_equal(np.array([g[2] for g in got]),
+                                  reference(model_file, sent))
+    assert {s['left.mode'] for s in harness.status(1)} == {'tracking'}
+    assert all(float(s['latency_ms']) >= 0 for s in harness.status(1))
+    assert process.poll() is None
+
+
+def test_nan_and_missing_joints_are_held_flagged_and_recovered(graph, model_file):
+    harness, process, _ = graph
+    frames = body_frames(36, body_id=2, seed=2)
+
+    def damage(i, transforms):
+        if 6 <= i < 18 and i % 2:
+            return [t for t in transforms if not t[1].startswith('wrist_right')]
+        if 6 <= i < 18:
+            return [(p, c, np.full(3, np.nan) if c.startswith('wrist_right') else tr, q)
+                    for p, c, tr, q in transforms]
+        return transforms
+
+    sent = send(harness, frames, damage)
+    assert harness.wait_for(lambda: len(harness.received(2)) >= len(frames))
+    got = harness.received(2)
+    assert [g[0] for g in got] == [s[0] for s in sent]
+    positions = np.array([g[2] for g in got])
+    assert np.all(np.isfinite(positions))
+    modes = [s['right.mode'] for s in harness.status(2)]
+    assert modes[:6] == ['tracking'] * 6
+    assert modes[6] == 'held' and 'fallback' in modes[6:18]
+    assert modes[-1] == 'tracking'
+    assert {s['left.mode'] for s in harness.status(2)} == {'tracking'}
+    # The held frame repeats the last good right hand.
+    np.testing.assert_array_equal(positions[6, 20:], positions[5, 20:])
+    assert process.poll() is None
+
+
+def test_out_of_order_frames_are_dropped_with_a_warning(graph, model_file):
+    harness, process, log_path = graph
+    frames = body_frames(20, body_id=3, seed=3)
+    order = list(range(10)) + [7, 4] + list(range(10, 20))
+    sent = []
+    for i in order:
+        transforms = skeleton_transforms(frames[i])
+        harness.publish(transforms, stamp_ns(frames[i]))
+        sent.append((stamp_ns(frames[i]), transforms, 3))
+    in_order = [s for k, s in enumerate(sent) if k not in (10, 11)]
+    assert harness.wait_for(lambda: len(harness.received(3)) >= len(in_order))
+    time.sleep(0.2)
+    got = harness.received(3)
+    assert [g[0] for g in got] == [s[0] for s in in_order]
+    np.testing.assert_array_equal(np.array([g[2] for g in got]),
+                                  reference(model_file, in_order))
+    assert 'body 3: out_of_order' in log_path.read_text()
+    assert process.poll() is None
+
+
+def test_bridge_restart_resets_the_estimator(graph, model_file):
+    harness, process, log_path = graph
+    before = body_frames(15, body_id=4, seed=4)
+    after = body_frames(15, body_id=4, seed=5, start_time=before[0].time - 30.0)
+    send(harness, before)
+    sent_after = send(harness, after)
+    assert harness.wait_for(lambda: len(harness.received(4)) >= 30)
+    got = harness.received(4)[15:]
+    assert [g[0] for g in got] == [s[0] for s in sent_after]
+    np.testing.assert_array_equal(np.array([g[2] for g in got]),
+                                  reference(model_file, sent_after))
+    assert 'body 4: restart' in log_path.read_text()
+    assert process.poll() is None
+
+
+def test_lost_body_eases_to_the_relaxed_pose_and_is_dropped(graph, model_file):
+    harness, process, log_path = graph
+    frames = body_frames(15, body_id=5, seed=6)
+    send(harness, frames)
+    assert harness.wait_for(lambda: 'body 5: dropped' in log_path.read_text(), timeout=10.0)
+    got = harness.received(5)
+    lost = [s for s in harness.status(5) if s['lost'] == 'true']
+    assert len(lost) >= 10 and len(got) == 15 + len(lost)
+    model = load_model(model_file)
+    relaxed = np.concatenate([model.hands[s].means_[:, -20:].mean(axis=0) for s in SIDES])
+    gaps = [np.linalg.norm(g[2] - relaxed) for g in got[15:]]
+    assert gaps[-1] < 0.2 * gaps[0] and all(b <= a for a, b in zip(gaps, gaps[1:]))
+    count = len(harness.received(5))
+    time.sleep(0.3)
+    assert len(harness.received(5)) == count  # dropped: nothing more is published
+    # It comes back as a new body with a fresh estimator.
+    sent = send(harness, body_frames(10, body_id=5, seed=7))
+    assert harness.wait_for(lambda: len(harness.received(5)) >= count + 10)
+    np.testing.assert_array_equal(np.array([g[2] for g in harness.received(5)[count:]]),
+                                  reference(model_file, sent))
+    assert process.poll() is None
+
+
+def test_garbage_input_leaves_the_node_running(graph):
+    harness, process, _ = graph
+    now = time.time_ns()
+    identity = np.array([0.0, 0.0, 0.0, 1.0])
+    garbage = [
+        [('kinect_sensor', 'wrist_right_99999999999', np.zeros(3), identity)],
+        [('kinect_sensor', 'wrist_right_6', np.full(3, np.inf), np.zeros(4))],
+        [('', '', np.zeros(3), identity)],
+        [('kinect_sensor', f'{j}_6', np.full(3, 1e300), np.full(4, np.nan))
+         for j in ('spine_base', 'spine_shoulder', 'hip_left', 'hip_right', 'shoulder_left',
+                   'elbow_left', 'wrist_left', 'hand_left', 'shoulder_right', 'elbow_right',
+                   'wrist_right', 'hand_right')],
+    ]
+    for k, transforms in enumerate(garbage):
+        harness.publish(transforms, now + k)
+    harness.publish([], now + 10)
+    frames = body_frames(5, body_id=7, seed=8)
+    send(harness, frames)
+    assert harness.wait_for(lambda: len(harness.received(7)) >= 5)
+    assert all(np.all(np.isfinite(g[2])) for g in harness.received(6))
+    assert process.poll() is None
+
+
+def test_a_model_that_fails_to_load_stops_the_node_with_an_error(tmp_path, model_file):
+    broken = tmp_path / 'broken.npz'
+    broken.write_bytes(model_file.read_bytes()[:1000])
+    process = start_node(broken, tmp_path / 'broken.log')
+    try:
+        assert process.wait(timeout=20) != 0
+    finally:
+        stop(process)
+    text = (tmp_path / 'broken.log').read_text()
+    assert 'broken.npz' in text and 'cannot load model_path' in text
