@@ -103,7 +103,7 @@ def test_mutants_give_a_motion_or_a_bvherror(scratch, ops):
         motion = read_bvh(scratch, scale=0.01)
     except BVHError as exc:
         assert str(exc).startswith(scratch)
-        assert exc.line is None or 1 <= exc.line <= data.count(b'\n') + 2
+        assert exc.line is None or 1 <= exc.line <= data.count(b'\n') + data.count(b'\r') + 2
         return
     # What the reader accepts is consistent and finite.
     assert motion.values.shape == (motion.n_frames, motion.skeleton.n_channels)
