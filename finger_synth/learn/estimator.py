@@ -44,12 +44,15 @@ its last velocity) and the offset to the new target decays as a critically dampe
 """
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
 from finger_synth.learn.hhmm import N_PHASES
 
 OUTPUT_MODES = ('likeliest', 'submodel', 'mixture')
+# (1 + r) exp(-r) < 1e-12 beyond this: the smoothing offset is dropped.
+_SETTLED_RATIO = 32.0
 
 
 @dataclass
@@ -155,6 +158,12 @@ class FingerEstimator:
         self._n_hand = n_hand
         self._plain_means = np.ascontiguousarray(hhmm.means_[:, n_hand:])
         self._rest_fingers = self._plain_means.mean(axis=0)
+        self._phase_submodels = [np.flatnonzero(hhmm.submodel_phase_ == p)
+                                 for p in range(N_PHASES)]
+        self._all_submodels = np.arange(hhmm.n_submodels_)
+        span = np.maximum(hhmm.submodel_length_ - 1, 1)[hhmm.state_submodel_]
+        self._position = (np.arange(hhmm.n_states_) -
+                          hhmm.submodel_start_[hhmm.state_submodel_]) / span
         self.reset()
 
     def reset(self):
@@ -197,18 +206,18 @@ class FingerEstimator:
         h = np.asarray(h, dtype=np.float64)
         if h.shape != (self._n_hand,):
             raise ValueError(f'h: expected shape ({self._n_hand},), got {h.shape}')
-        if not np.all(np.isfinite(h)):
+        if not np.isfinite(h).all():
             return self._missing()
         hhmm = self.hhmm
         if self._alpha is None:
-            predicted = hhmm.start_probability()
+            predicted = hhmm._start
         else:
             predicted = hhmm.predict_step(self._alpha)
-        active = np.flatnonzero(predicted > self.prune_threshold)
+        active = (predicted > self.prune_threshold).nonzero()[0]
         if active.size == 0:
-            active = np.flatnonzero(predicted > 0)
-        with np.errstate(divide='ignore'):
-            weights = hhmm.emission_log_likelihood(h, active) + np.log(predicted[active])
+            active = (predicted > 0).nonzero()[0]
+        # predicted[active] > 0, so the log is finite.
+        weights = hhmm.emission_log_likelihood(h, active) + np.log(predicted[active])
         peak = weights.max()
         scaled = np.exp(weights - peak)
         total = scaled.sum()
@@ -216,35 +225,38 @@ class FingerEstimator:
         alpha[active] = scaled / total
         self._alpha = alpha
         self._gap = 0
-        return self._read_out(h, active, peak + np.log(total), valid=True)
+        return self._read_out(h, active, float(peak + math.log(total)), valid=True)
 
     def _missing(self):
         self._gap += 1
+        # Whatever the output does next starts from the held value (no velocity carried over).
+        self._reentry = True
         if self._alpha is not None and self._gap > self.max_gap:
             self._alpha = None
-            self._reentry = True
         elif self._alpha is not None:
             predicted = self.hhmm.predict_step(self._alpha)
             self._alpha = predicted / predicted.sum()
-        alpha = self.posterior
-        active = np.flatnonzero(alpha > 0)
-        return self._read_out(None, active, float('nan'), valid=False)
+        alpha = self._alpha if self._alpha is not None else self.hhmm._start
+        return self._read_out(None, (alpha > 0).nonzero()[0], float('nan'), valid=False)
 
     def _read_out(self, h, active, log_likelihood, valid):
         hhmm = self.hhmm
-        alpha = self._alpha if self._alpha is not None else hhmm.start_probability()
+        alpha = self._alpha if self._alpha is not None else hhmm._start
         mass = alpha[active]
         phase_posterior = np.bincount(hhmm.state_phase_[active], mass, minlength=N_PHASES)
         submodel_posterior = np.bincount(hhmm.state_submodel_[active], mass,
                                          minlength=hhmm.n_submodels_)
-        phase = int(np.argmax(phase_posterior))
-        in_phase = np.where(hhmm.submodel_phase_ == phase, submodel_posterior, -1.0)
-        submodel = int(np.argmax(in_phase))
-        own = active[hhmm.state_submodel_[active] == submodel]
-        own_mass = alpha[own]
-        position = (own - hhmm.submodel_start_[submodel]) / \
-            max(int(hhmm.submodel_length_[submodel]) - 1, 1)
-        progress = float(own_mass @ position / own_mass.sum()) if own_mass.sum() > 0 else 0.0
+        phase = int(phase_posterior.argmax())
+        candidates = self._phase_submodels[phase]
+        if candidates.size == 0:
+            candidates = self._all_submodels
+        submodel = int(candidates[submodel_posterior[candidates].argmax()])
+        first = int(hhmm.submodel_start_[submodel])
+        stop = first + int(hhmm.submodel_length_[submodel])
+        own_mass = alpha[first:stop]
+        own_total = own_mass.sum()
+        progress = float(own_mass @ self._position[first:stop] / own_total) \
+            if own_total > 0 else 0.0
 
         if valid:
             if self.output == 'mixture':
@@ -252,11 +264,11 @@ class FingerEstimator:
             elif self.output == 'likeliest':
                 chosen = active[hhmm.state_phase_[active] == phase]
             else:
-                chosen = own
-            chosen = chosen[alpha[chosen] >= self.output_threshold] \
-                if self.output_threshold > 0 else chosen
-            if chosen.size == 0:
-                chosen = own if own.size else active
+                chosen = np.arange(first, stop)
+            if self.output_threshold > 0:
+                chosen = chosen[alpha[chosen] >= self.output_threshold]
+            if chosen.size == 0 or alpha[chosen].sum() <= 0:
+                chosen = active
             weight = alpha[chosen]
             weight = weight / weight.sum()
             if self.regression:
@@ -272,7 +284,7 @@ class FingerEstimator:
         return EstimatorOutput(
             fingers=fingers, phase_posterior=phase_posterior, phase=phase, submodel=submodel,
             label=str(hhmm.submodel_label_[submodel]), progress=progress,
-            log_likelihood=float(log_likelihood), valid=bool(valid),
+            log_likelihood=log_likelihood, valid=valid,
             submodel_posterior=submodel_posterior, n_active=int(active.size))
 
     def _smooth(self, target, switched):
@@ -285,10 +297,12 @@ class FingerEstimator:
             self._since_switch = 0
         self._reentry = False
         output = target
-        if self._offset is not None and self.smoothing > 0:
+        if self._offset is not None:
             ratio = self._since_switch / self.smoothing
-            output = target + self._offset * (1 + ratio) * np.exp(-ratio)
+            output = target + self._offset * ((1 + ratio) * math.exp(-ratio))
             self._since_switch += 1
+            if ratio > _SETTLED_RATIO:
+                self._offset = None
         self._before_previous = self._previous
         self._previous = output
         return output.copy()

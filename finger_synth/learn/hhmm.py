@@ -497,8 +497,7 @@ class HierarchicalHMM:
         (n, F) finger means (radians).
 
         """
-        gains = self.gains_[self._gain_of_state[states]]
-        return self.offsets_[states] + np.einsum('nfh,h->nf', gains, h)
+        return self.offsets_[states] + self.gains_[self._gain_of_state[states]] @ h
 
     def dense_transmat(self):
         """Return the full (S, S) transition matrix (for tests and reference code only)."""
