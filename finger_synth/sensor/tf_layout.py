@@ -33,7 +33,7 @@ from typing import Iterable, Sequence
 
 from finger_synth.sensor.kinect import (
     CAMERA_TO_ROS, camera_to_ros_positions, camera_to_ros_rotations, HAS_ORIENTATION, JOINTS,
-    SensorFrame, SNAKE_NAMES, TrackingState)
+    PARENT, SensorFrame, SNAKE_NAMES, TrackingState)
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -234,3 +234,30 @@ def tracking_from_key_values(pairs: Iterable[tuple[str, str]]) -> np.ndarray:
                              f'{sorted(_TRACKING_BY_NAME)}')
         states[joint] = _TRACKING_BY_NAME[value]
     return states
+
+
+def skeleton_lines(frame: SensorFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return the drawable skeleton of one body in the REP 103 sensor frame.
+
+    Parameters
+    ----------
+    frame
+        Kinect camera-space SensorFrame.
+
+    Returns
+    -------
+    bones : np.ndarray, shape (B, 2, 3)
+        Start and end of every bone whose two joints are on TF, metres.
+    joints : np.ndarray, shape (N, 3)
+        Every joint on TF, metres.
+    states : np.ndarray, shape (N,)
+        Their TrackingState values.
+
+    """
+    keep = _valid_rows(frame)
+    points = camera_to_ros_positions(np.asarray(frame.positions, dtype=float))
+    bones = [(points[PARENT[j]], points[j]) for j in range(len(JOINTS))
+             if PARENT[j] >= 0 and keep[j] and keep[PARENT[j]]]
+    bones = np.array(bones).reshape(-1, 2, 3)
+    return bones, points[keep], np.asarray(frame.tracking)[keep]

@@ -27,6 +27,7 @@ import dataclasses
 import json
 import math
 from pathlib import Path
+import time
 
 from finger_synth.sensor.kinect import SensorFrame
 from finger_synth.sources.base import PacedPlayback, SkeletonSource, SourceError
@@ -140,6 +141,8 @@ class FileSource(SkeletonSource):
         spacing of frames without ``t`` (s).
     warn
         logger callable (unused: a bad file fails at start).
+    clock
+        monotonic clock in seconds (injectable for tests).
 
     Raises
     ------
@@ -149,8 +152,9 @@ class FileSource(SkeletonSource):
     """
 
     def __init__(self, path, loop: bool = True, speed: float = 1.0,
-                 default_period: float = 1.0 / 30.0, warn=None):
+                 default_period: float = 1.0 / 30.0, warn=None, clock=time.monotonic):
         super().__init__(warn)
+        self.clock = clock
         self.path = Path(path)
         self.loop = loop
         self.speed = speed
@@ -160,7 +164,8 @@ class FileSource(SkeletonSource):
     def start(self) -> None:
         """Load the whole file (errors name file and line)."""
         groups = read_skeleton_stream(self.path, self.default_period)
-        self._playback = PacedPlayback(groups, loop=self.loop, speed=self.speed)
+        self._playback = PacedPlayback(groups, loop=self.loop, speed=self.speed,
+                                       clock=self.clock)
         self.period = self._playback.period
 
     @property
