@@ -1,0 +1,265 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+finger_synth_graph: run bridge, synthesis and recorder as separate processes over DDS.
+
+The stand-in for ``ros2 launch`` where launch is not installed: the same executables with the
+same parameter files the launch files use (every ``config/*.yaml`` that has a section for the
+node, or for ``/**``), plus overrides. Children share this process's environment (ROS domain,
+discovery range), their output is forwarded line by line with a ``[name]`` prefix, and the
+runner stops them with SIGINT (then SIGTERM, then SIGKILL) when its duration is over, when it
+gets SIGINT/SIGTERM itself, or when any child dies. Exit code 0 when every child ran until the
+stop and ended cleanly; 1 when one died early or ended with an error.
+
+Example::
+
+    finger_synth_graph --model model.npz --duration 20 --record out/joint_states.jsonl \\
+        --bridge-param source:=simulated
+"""
+
+import argparse
+import dataclasses
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import yaml
+
+# Exit codes of a child that we stopped ourselves and that count as clean.
+CLEAN_EXITS = (0, -signal.SIGINT, -signal.SIGTERM, 128 + signal.SIGINT, 128 + signal.SIGTERM)
+STOP_GRACE = 5.0  # seconds a child gets after SIGINT, then again after SIGTERM
+
+
+@dataclasses.dataclass
+class ChildSpec:
+    """One process of the graph: a name for the logs, a module to run, its ROS arguments."""
+
+    name: str
+    module: str
+    node_name: str
+    params_files: list
+    overrides: list
+
+    def command(self) -> list:
+        """Return the argv that starts the node with this interpreter."""
+        args = [sys.executable, '-m', self.module, '--ros-args']
+        for path in self.params_files:
+            args += ['--params-file', str(path)]
+        for override in self.overrides:
+            args += ['-p', override]
+        return args
+
+
+def default_config_dir() -> Path:
+    """Return the package's config folder: the source tree's when run from one, else share/."""
+    source = Path(__file__).resolve().parents[2] / 'config'
+    if source.is_dir():
+        return source
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('finger_synth')) / 'config'
+    except (ImportError, LookupError, OSError, ValueError):
+        return source
+
+
+def params_files_for(node_name: str, config_dir) -> list:
+    """
+    Return the parameter files in ``config_dir`` that configure ``node_name``, sorted by name.
+
+    A file counts when its top level has a key ``node_name`` (with or without a leading
+    slash) or ``/**``. Raises ValueError naming a file that is not valid YAML.
+    """
+    found = []
+    for path in sorted(Path(config_dir).glob('*.yaml')):
+        try:
+            data = yaml.safe_load(path.read_text(encoding='utf-8'))
+        except yaml.YAMLError as error:
+            raise ValueError(f'{path}: not valid YAML: {error}') from None
+        if isinstance(data, dict) and ({node_name, '/' + node_name, '/**'} & set(data)):
+            found.append(path)
+    return found
+
+
+def check_override(text: str) -> str:
+    """Check one ``name:=value`` override (argparse type); return it unchanged."""
+    name, sep, _ = text.partition(':=')
+    if not sep or not name or any(c.isspace() for c in name):
+        raise argparse.ArgumentTypeError(f'expected name:=value, got {text!r}')
+    return text
+
+
+def graph_children(args) -> list:
+    """Return the ChildSpecs of the graph the command line asks for."""
+    config = Path(args.config_dir) if args.config_dir else default_config_dir()
+    children = []
+    if not args.no_bridge:
+        children.append(ChildSpec('bridge', 'finger_synth.nodes.kinect_bridge', 'kinect_bridge',
+                                  params_files_for('kinect_bridge', config),
+                                  [f'source:={args.source}'] + list(args.bridge_param)))
+    synth = [f'model_path:={args.model}'] if args.model else []
+    if args.record_bag:
+        synth.append(f'record_bag:={args.record_bag}')
+    children.append(ChildSpec('synthesis', 'finger_synth.nodes.finger_synth_node',
+                              'finger_synth_node', params_files_for('finger_synth_node', config),
+                              synth + list(args.synth_param)))
+    if args.record:
+        children.append(ChildSpec('recorder', 'finger_synth.nodes.joint_state_recorder',
+                                  'joint_state_recorder',
+                                  params_files_for('joint_state_recorder', config),
+                                  [f'output:={args.record}'] + list(args.recorder_param)))
+    return children
+
+
+class Graph:
+    """Start, watch and stop the children; forward their output to ``stream``."""
+
+    def __init__(self, children: list, stream=None):
+        self.children = children
+        self.stream = stream or sys.stderr
+        self.processes = {}
+        self.early_exits = {}
+        self._threads = []
+        self._lock = threading.Lock()
+
+    def start(self):
+        """Start every child, consumers first so that they hear the first messages."""
+        for child in reversed(self.children):
+            process = subprocess.Popen(child.command(), stdout=subprocess.PIPE,
+                                       stderr=subprocess.STDOUT, env=dict(os.environ),
+                                       start_new_session=True)
+            self.processes[child.name] = process
+            thread = threading.Thread(target=self._forward, args=(child.name, process),
+                                      daemon=True)
+            thread.start()
+            self._threads.append(thread)
+            self._say(f'started {child.name} (pid {process.pid}): {" ".join(child.command())}')
+
+    def _forward(self, name, process):
+        for raw in process.stdout:
+            line = raw.decode('utf-8', errors='replace').rstrip('\n')
+            with self._lock:
+                print(f'[{name}] {line}', file=self.stream, flush=True)
+
+    def _say(self, text):
+        with self._lock:
+            print(f'[finger_synth_graph] {text}', file=self.stream, flush=True)
+
+    def watch(self, duration: float | None, stop_event: threading.Event) -> None:
+        """Return when ``duration`` s are over, ``stop_event`` is set, or a child died."""
+        deadline = None if duration is None else time.monotonic() + duration
+        while not stop_event.is_set():
+            for name, process in self.processes.items():
+                code = process.poll()
+                if code is not None:
+                    self.early_exits[name] = code
+            if self.early_exits:
+                for name, code in self.early_exits.items():
+                    self._say(f'{name} exited early with code {code}: stopping the graph')
+                return
+            if deadline is not None and time.monotonic() >= deadline:
+                return
+            stop_event.wait(0.1)
+
+    def stop(self) -> dict:
+        """Stop every child still running, producers first; return {name: exit code}."""
+        codes = {}
+        for name in [c.name for c in self.children]:
+            process = self.processes.get(name)
+            if process is None:
+                continue
+            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+                if process.poll() is not None:
+                    break
+                try:
+                    os.killpg(process.pid, sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    process.wait(timeout=STOP_GRACE)
+                except subprocess.TimeoutExpired:
+                    self._say(f'{name} did not stop on {sig.name}')
+            codes[name] = process.wait()
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        return codes
+
+
+def run_graph(children: list, duration: float | None, stream=None,
+              stop_event: threading.Event | None = None) -> int:
+    """Run the graph until the duration, a stop request or a death; return the exit code."""
+    graph = Graph(children, stream)
+    stop_event = stop_event or threading.Event()
+    try:
+        graph.start()
+        graph.watch(duration, stop_event)
+    finally:
+        codes = graph.stop()
+    failed = dict(graph.early_exits)
+    failed.update({n: c for n, c in codes.items() if n not in failed and c not in CLEAN_EXITS})
+    graph._say('stopped: ' + ', '.join(f'{n} {c}' for n, c in codes.items()))
+    if failed:
+        graph._say('failed: ' + ', '.join(f'{n} (exit {c})' for n, c in failed.items()))
+        return 1
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the command-line parser of finger_synth_graph."""
+    parser = argparse.ArgumentParser(
+        prog='finger_synth_graph', description=__doc__.split('\n\n')[0].strip(),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--model', help='model file for the synthesis node (model_path)')
+    parser.add_argument('--source', default='simulated',
+                        help="bridge source (default 'simulated')")
+    parser.add_argument('--duration', type=float, default=None,
+                        help='seconds to run (default: until Ctrl-C)')
+    parser.add_argument('--record', metavar='JSONL',
+                        help='run joint_state_recorder writing this JSON-lines file')
+    parser.add_argument('--record-bag', metavar='DIR',
+                        help="the synthesis node's record_bag (rosbag2 directory)")
+    parser.add_argument('--config-dir', help='folder of parameter files (default: the '
+                        "package's config/)")
+    parser.add_argument('--no-bridge', action='store_true',
+                        help='do not start the bridge (TF comes from elsewhere, e.g. replay)')
+    for who in ('bridge', 'synth', 'recorder'):
+        parser.add_argument(f'--{who}-param', action='append', default=[], type=check_override,
+                            metavar='NAME:=VALUE', help=f'parameter override for the {who}')
+    return parser
+
+
+def main(argv=None) -> int:
+    """Console script entry point."""
+    args = build_parser().parse_args(argv)
+    try:
+        children = graph_children(args)
+    except ValueError as error:
+        print(f'finger_synth_graph: {error}', file=sys.stderr)
+        return 2
+    stop_event = threading.Event()
+
+    def request_stop(signum, frame):
+        stop_event.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, request_stop)
+    return run_graph(children, args.duration, stop_event=stop_event)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
