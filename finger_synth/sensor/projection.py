@@ -50,12 +50,12 @@ zero along its up axis), optionally moved round the performer by ``yaw`` and til
 
 import dataclasses
 
-import numpy as np
-from scipy.spatial.transform import Rotation
-
 from finger_synth.motion.kinematics import forward_kinematics, rest_positions
 from finger_synth.sensor.kinect import (BONE_CHILD, JOINT_INDEX, N_JOINTS, SensorSkeleton,
                                         TrackingState)
+import numpy as np
+from scipy.spatial.transform import Rotation
+
 
 HAND_CENTRE_FRACTION = 0.5
 HAND_TIP_FINGER_FRACTION = 0.75

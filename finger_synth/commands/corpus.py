@@ -1,0 +1,59 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``python -m finger_synth corpus``: write the synthetic labelled gesture corpus."""
+
+import sys
+import time
+
+HELP = 'write the synthetic labelled gesture corpus (BVH takes at 120 fps + labels.csv)'
+
+
+def add_arguments(parser):
+    """Add the corpus options to ``parser``."""
+    parser.add_argument('--out', required=True, metavar='DIR',
+                        help='output folder (created; same-named files are overwritten)')
+    parser.add_argument('--seed', type=int, default=0,
+                        help='corpus seed: the same seed writes identical files (default 0)')
+    parser.add_argument('--takes', type=int, default=8, metavar='N',
+                        help='protocol takes rep01..repNN, each with every class once '
+                             '(default 8)')
+    parser.add_argument('--freeform', type=int, default=2, metavar='M',
+                        help='freeform takes free01..freeMM chaining gestures (default 2)')
+    parser.add_argument('--fps', type=float, default=120.0,
+                        help='frame rate of the takes (default 120)')
+    parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
+
+
+def run(args):
+    """Generate the corpus; return 0, or 2 with a message for bad options."""
+    from finger_synth.corpus.generator import default_takes, generate_corpus, LABELS_FILE
+
+    if args.takes < 0 or args.freeform < 0 or args.takes + args.freeform == 0:
+        print('corpus: --takes and --freeform must be >= 0 and not both 0', file=sys.stderr)
+        return 2
+    if not args.fps > 0:
+        print(f'corpus: --fps must be > 0, got {args.fps}', file=sys.stderr)
+        return 2
+    start = time.monotonic()
+    try:
+        paths = generate_corpus(args.out, seed=args.seed, progress=not args.quiet,
+                                takes=default_takes(args.takes, args.freeform), fps=args.fps)
+    except OSError as exc:
+        print(f'corpus: cannot write {args.out}: {exc.strerror or exc}', file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(f'corpus: wrote {len(paths)} takes and {LABELS_FILE} to {args.out} '
+              f'in {time.monotonic() - start:.1f} s (synthetic data)', file=sys.stderr)
+    return 0
