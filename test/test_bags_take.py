@@ -23,7 +23,7 @@ angles.
 from finger_synth.bags.messages import MARKER_ARRAY, stamp_ns_of
 from finger_synth.bags.reader import bag_info, read_bag
 from finger_synth.bags.take import (DEFAULT_START_STAMP_NS, GROUND_TRUTH_TOPIC, MARKER_TOPIC,
-                                    record_take)
+                                    record_take, TRACKING_TOPIC)
 from finger_synth.cli import main as cli_main
 from finger_synth.motion.bvh import Motion, read_bvh, write_bvh
 from finger_synth.motion.finger_angles import finger_angles, joint_names
@@ -31,7 +31,8 @@ from finger_synth.motion.mapping import resolve_mapping
 from finger_synth.motion.reference_rig import reference_skeleton
 from finger_synth.motion.resample import resample
 from finger_synth.sensor.kinect import SensorSkeleton
-from finger_synth.sensor.tf_layout import skeleton_transforms
+from finger_synth.sensor.tf_layout import (skeleton_transforms, tracking_from_key_values,
+                                           tracking_key_values)
 import numpy as np
 import pytest
 from rosbags.interfaces import QosDurability
@@ -66,6 +67,7 @@ def test_counts_types_and_qos(recorded):
     counts = {name: t.count for name, t in info.topics.items()}
     assert counts == {'/tf_static': 1, '/tf': recorded.sensor_frames,
                       MARKER_TOPIC: recorded.sensor_frames,
+                      TRACKING_TOPIC: recorded.sensor_frames,
                       GROUND_TRUTH_TOPIC: recorded.truth_frames}
     assert recorded.truth_frames == 60  # 2 s at 30 Hz, first and last frame included
     # The default simulated sensor drops some frames, never most of them.
@@ -92,17 +94,33 @@ def test_tf_is_the_bridge_conversion_of_each_simulated_frame(recorded):
             np.testing.assert_array_equal([q.x, q.y, q.z, q.w], rotation)
 
 
-def test_markers_sit_on_the_tf_frames(recorded):
+def test_markers_and_tracking_sit_on_the_tf_frames(recorded):
     tf = [m.decode() for m in read_bag(recorded.path, ['/tf'])]
     markers = [m.decode() for m in read_bag(recorded.path, [MARKER_TOPIC])]
-    for transforms, array in zip(tf, markers):
-        joints = array.markers[1]
-        assert joints.ns == 'skeleton_joints' and joints.header.frame_id == 'kinect_sensor'
+    tracking = [m.decode() for m in read_bag(recorded.path, [TRACKING_TOPIC])]
+    for i, (transforms, array, report) in enumerate(zip(tf, markers, tracking)):
+        bones, joints = array.markers
+        assert (bones.ns, joints.ns) == ('bones', 'joints')
+        assert joints.header.frame_id == 'kinect_sensor'
+        assert joints.header.stamp == transforms.transforms[0].header.stamp
         got = np.array([[p.x, p.y, p.z] for p in joints.points])
         want = np.array([[t.transform.translation.x, t.transform.translation.y,
                           t.transform.translation.z] for t in transforms.transforms])
         np.testing.assert_array_equal(got, want)
-        assert len(array.markers[0].points) % 2 == 0
+        assert len(bones.points) % 2 == 0 and len(joints.colors) == len(joints.points)
+        (status,) = report.status
+        pairs = [(v.key, v.value) for v in status.values]
+        assert pairs == tracking_key_values(recorded.sensor.frame(i))
+        np.testing.assert_array_equal(
+            tracking_from_key_values(pairs) > 0, recorded.sensor.frame(i).tracking > 0)
+
+
+def test_tf_static_holds_mount_and_hand_attachments(recorded):
+    (static,) = [m.decode() for m in read_bag(recorded.path, ['/tf_static'])]
+    pairs = [(t.header.frame_id, t.child_frame_id) for t in static.transforms]
+    assert pairs == [('world', 'kinect_sensor'), ('kinect_sensor', 'body_1/hands_root'),
+                     ('wrist_left_1', 'body_1/lh_mount'), ('wrist_right_1', 'body_1/rh_mount')]
+    assert static.transforms[0].transform.translation.z == 1.0
 
 
 def test_ground_truth_is_the_takes_finger_angles(take, recorded):

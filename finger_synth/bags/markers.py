@@ -13,71 +13,79 @@
 # limitations under the License.
 
 """
-The skeleton as RViz markers: bones as one LINE_LIST, joints as one SPHERE_LIST, per body.
+The bridge's skeleton markers and tracking report, built without rclpy for bags.
 
-Built from the very transforms that go on ``/tf`` (the bridge's conversion,
-:func:`finger_synth.sensor.tf_layout.skeleton_transforms`), so markers and TF frames always
-coincide; a bone is drawn only when both of its joints are present (tracked or inferred).
-Pure Python on the rosbags message types; the bridge node builds the same picture with rclpy.
+Same content as ``kinect_bridge`` publishes (bones as one LINE_LIST in namespace ``bones``,
+joints as one SPHERE_LIST in ``joints`` with inferred joints in orange, marker id = body id,
+per-body colour, 0.25 s lifetime; the tracking states as a DiagnosticArray), from the same
+pure functions of :mod:`finger_synth.sensor.tf_layout`, so markers and TF frames coincide.
 """
 
 from finger_synth.bags import messages
-from finger_synth.sensor.kinect import PARENT
-from finger_synth.sensor.tf_layout import parse_joint_frame
+from finger_synth.sensor.kinect import TrackingState
+from finger_synth.sensor.tf_layout import skeleton_lines, tracking_key_values
 import numpy as np
 
-BONE_COLOUR = (0.2, 0.7, 1.0, 1.0)
-JOINT_COLOUR = (1.0, 0.6, 0.1, 1.0)
+# The bridge's per-body colours and marker sizes (finger_synth/nodes/kinect_bridge.py).
+BODY_COLOURS = ((0.2, 0.6, 1.0), (0.3, 0.9, 0.3), (1.0, 0.4, 0.4), (0.9, 0.9, 0.2),
+                (0.8, 0.4, 1.0), (0.2, 0.9, 0.9))
+INFERRED_COLOUR = (1.0, 0.55, 0.0, 1.0)
 BONE_WIDTH = 0.02  # metres
-JOINT_DIAMETER = 0.05  # metres
+JOINT_DIAMETER = 0.04  # metres
+LIFETIME_S = 0.25
+DIAGNOSTIC_OK = 0
+DIAGNOSTIC_WARN = 1
 
 
-def skeleton_markers(stamp_ns, transforms, body_id, prefix='', lifetime_s=0.25):
+def skeleton_markers(stamp_ns, frame, sensor_frame):
     """
-    Build the markers of one body from its TF transforms.
+    Build the bridge's two markers of one body.
 
     Parameters
     ----------
     stamp_ns
         header stamp (int, nanoseconds), the TF stamp.
-    transforms
-        the body's ``(sensor_frame, joint_frame, translation (3,) m, rotation (4,))`` list.
-    body_id
-        body whose joints to draw; marker ids are ``body_id * 2`` (bones) and
-        ``body_id * 2 + 1`` (joints).
-    prefix
-        the joint frame prefix of the TF layout.
-    lifetime_s
-        seconds a marker stays without an update (a lost body disappears).
+    frame
+        the body's SensorFrame (Kinect camera space).
+    sensor_frame
+        frame the markers are expressed in (REP 103 sensor frame).
 
     Returns
     -------
-    list of two rosbags Marker objects (namespaces ``skeleton_bones``, ``skeleton_joints``),
-    expressed in the sensor frame; empty when the body has no joint.
+    list of two rosbags Marker objects (bones, joints).
 
     """
-    points = {}
-    frame_id = ''
-    for parent, child, translation, _ in transforms:
-        parsed = parse_joint_frame(child, prefix)
-        if parsed is None or parsed[1] != int(body_id):
-            continue
-        points[parsed[0]] = np.asarray(translation, dtype=float)
-        frame_id = parent
-    if not points:
-        return []
-    bones = []
-    for joint, point in sorted(points.items()):
-        parent = int(PARENT[joint])
-        if parent >= 0 and parent in points:
-            bones.extend([points[parent], point])
-    joints = [points[j] for j in sorted(points)]
-    body_id = int(body_id)
+    bones, joints, states = skeleton_lines(frame)
+    colour = BODY_COLOURS[frame.body_id % len(BODY_COLOURS)] + (1.0,)
+    colours = [INFERRED_COLOUR if s == TrackingState.INFERRED else colour for s in states]
     return [
-        messages.marker(stamp_ns, frame_id, 'skeleton_bones', body_id * 2,
-                        messages.MARKER_LINE_LIST, np.reshape(bones, (-1, 3)), BONE_WIDTH,
-                        BONE_COLOUR, lifetime_s),
-        messages.marker(stamp_ns, frame_id, 'skeleton_joints', body_id * 2 + 1,
+        messages.marker(stamp_ns, sensor_frame, 'bones', frame.body_id,
+                        messages.MARKER_LINE_LIST, bones.reshape(-1, 3), BONE_WIDTH, colour,
+                        LIFETIME_S),
+        messages.marker(stamp_ns, sensor_frame, 'joints', frame.body_id,
                         messages.MARKER_SPHERE_LIST, np.reshape(joints, (-1, 3)),
-                        JOINT_DIAMETER, JOINT_COLOUR, lifetime_s),
+                        JOINT_DIAMETER, colour, LIFETIME_S, colours=colours),
     ]
+
+
+def tracking_status(frame, n_transforms):
+    """
+    Return the bridge's tracking report of one body as a DiagnosticStatus tuple.
+
+    Parameters
+    ----------
+    frame
+        the body's SensorFrame.
+    n_transforms
+        number of its joints on TF.
+
+    Returns
+    -------
+    ``(level, name, message, hardware_id, [(snake_joint, state), ...])`` for
+    :func:`finger_synth.bags.messages.diagnostic_array_message`.
+
+    """
+    pairs = tracking_key_values(frame)
+    inferred = sum(value == 'inferred' for _, value in pairs)
+    return (DIAGNOSTIC_OK if inferred == 0 else DIAGNOSTIC_WARN, f'body_{frame.body_id}',
+            f'{n_transforms} joints on TF, {inferred} inferred', str(frame.body_id), pairs)

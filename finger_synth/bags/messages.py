@@ -152,7 +152,7 @@ def _color(rgba):
 
 
 def marker(stamp_ns, frame_id, ns, marker_id, marker_type, points, scale, rgba,
-           lifetime_s=0.0, action=MARKER_ADD):
+           lifetime_s=0.0, action=MARKER_ADD, colours=None):
     """
     Build one ``visualization_msgs/Marker`` with an identity pose.
 
@@ -178,6 +178,8 @@ def marker(stamp_ns, frame_id, ns, marker_id, marker_type, points, scale, rgba,
         0 keeps the marker until replaced.
     action
         Marker action constant.
+    colours
+        optional (P, 4) per-point colours, 0..1.
 
     Returns
     -------
@@ -197,7 +199,7 @@ def marker(stamp_ns, frame_id, ns, marker_id, marker_type, points, scale, rgba,
                            nanosec=lifetime_ns % 1_000_000_000),
         frame_locked=False,
         points=[_Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points],
-        colors=[],
+        colors=[] if colours is None else [_color(c) for c in colours],
         texture_resource='',
         texture=_CompressedImage(header=header(0), format='', data=np.zeros(0, np.uint8)),
         uv_coordinates=[],
@@ -210,6 +212,29 @@ def marker(stamp_ns, frame_id, ns, marker_id, marker_type, points, scale, rgba,
 def marker_array_message(markers):
     """Build a ``visualization_msgs/MarkerArray`` from rosbags Marker objects."""
     return _T[MARKER_ARRAY](markers=list(markers))
+
+
+def diagnostic_array_message(stamp_ns, frame_id, statuses):
+    """
+    Build a ``diagnostic_msgs/DiagnosticArray``.
+
+    Parameters
+    ----------
+    stamp_ns
+        header stamp (int, nanoseconds).
+    frame_id
+        header frame.
+    statuses
+        iterable of ``(level, name, message, hardware_id, [(key, value), ...])``.
+
+    """
+    items = []
+    for level, name, text, hardware_id, values in statuses:
+        items.append(_T['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=int(level), name=str(name), message=str(text), hardware_id=str(hardware_id),
+            values=[_T['diagnostic_msgs/msg/KeyValue'](key=str(k), value=str(v))
+                    for k, v in values]))
+    return _T[DIAGNOSTIC_ARRAY](header=header(stamp_ns, frame_id), status=items)
 
 
 def serialize(message, msgtype):

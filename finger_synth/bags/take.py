@@ -17,11 +17,13 @@ Record a mocap take through the simulated sensor as a rosbag2, as the live graph
 
 Topics (all stamped with the sensor time, ``start_stamp_ns`` + frame time):
 
-- ``/tf_static``: the sensor mount ``world_frame -> sensor_frame`` (transient-local);
+- ``/tf_static``: the sensor mount ``world_frame -> sensor_frame`` and the hand URDF
+  attachments of body 1, as the bridge publishes them (transient-local);
 - ``/tf``: one TFMessage per sensor frame, the bridge's exact conversion
   (:func:`finger_synth.sensor.tf_layout.skeleton_transforms`): frames ``<joint>_<body_id>``,
   untracked joints left out, dropped frames absent;
 - ``/skeleton_markers``: the skeleton as a MarkerArray (:mod:`finger_synth.bags.markers`);
+- ``/body_tracking``: the joints' tracking states (DiagnosticArray), as the bridge sends them;
 - ``/finger_joint_states_ground_truth``: the take's own finger angles (both hands, the URDF's
   ``lh_*``/``rh_*`` names) at every 30 Hz frame, for comparison with the synthesized output.
 """
@@ -30,7 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 import sys
 
-from finger_synth.bags.markers import skeleton_markers
+from finger_synth.bags import messages
+from finger_synth.bags.markers import skeleton_markers, tracking_status
 from finger_synth.bags.writer import BagRecorder
 from finger_synth.motion.bvh import read_bvh
 from finger_synth.motion.finger_angles import finger_angles, joint_names
@@ -47,6 +50,10 @@ from scipy.spatial.transform import Rotation
 DEFAULT_START_STAMP_NS = 1_767_225_600 * 10**9
 GROUND_TRUTH_TOPIC = '/finger_joint_states_ground_truth'
 MARKER_TOPIC = '/skeleton_markers'
+TRACKING_TOPIC = '/body_tracking'
+# The bridge's default sensor mount (kinect_bridge parameter mount_xyz).
+DEFAULT_MOUNT_XYZ = (0.0, 0.0, 1.0)
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 HANDS = ('left', 'right')
 
 
@@ -84,6 +91,22 @@ def mount_transform(world_frame, sensor_frame, xyz, rpy):
     return (world_frame, sensor_frame, np.asarray(xyz, dtype=float).reshape(3), quaternion)
 
 
+def hand_mount_transforms(sensor_frame, body_id, prefix=''):
+    """
+    Return the bridge's static attachments of the hand URDF of one body.
+
+    ``sensor_frame -> body_<id>/hands_root`` and ``wrist_<side>_<id> -> body_<id>/<lh|rh>_mount``,
+    all identity, so that robot_state_publisher's hand links follow the performer's wrists.
+    """
+    hand = f'body_{int(body_id)}/'
+    zero = np.zeros(3)
+    transforms = [(sensor_frame, hand + 'hands_root', zero, IDENTITY)]
+    for side, short in (('left', 'lh'), ('right', 'rh')):
+        transforms.append((f'{prefix}wrist_{side}_{int(body_id)}', f'{hand}{short}_mount', zero,
+                           IDENTITY))
+    return transforms
+
+
 def ground_truth(motion, mapping, rate=KINECT_RATE):
     """
     Return the take's finger angles at the sensor rate.
@@ -109,7 +132,7 @@ def ground_truth(motion, mapping, rate=KINECT_RATE):
 
 def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
                 noise=None, seed=0, camera=CameraPose(), sensor_frame=DEFAULT_SENSOR_FRAME,
-                world_frame='world', mount_xyz=None, mount_rpy=(0.0, 0.0, 0.0),
+                world_frame='world', mount_xyz=DEFAULT_MOUNT_XYZ, mount_rpy=(0.0, 0.0, 0.0),
                 start_stamp_ns=DEFAULT_START_STAMP_NS, truth_topic=GROUND_TRUTH_TOPIC,
                 marker_topic=MARKER_TOPIC, progress=True):
     """
@@ -138,7 +161,7 @@ def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
     world_frame
         parent frame of the sensor mount on ``/tf_static``.
     mount_xyz
-        (3,) metres; default ``(0, 0, camera.height)``.
+        (3,) metres, the sensor in ``world_frame`` (default: the bridge's).
     mount_rpy
         (3,) radians.
     start_stamp_ns
@@ -161,15 +184,15 @@ def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
     sensor = SimulatedSensor(SensorNoise() if noise is None else noise, seed).apply(clean)
     times, truth = ground_truth(motion, skeleton_mapping)
     names = joint_names('left') + joint_names('right')
-    mount_xyz = (0.0, 0.0, camera.height) if mount_xyz is None else mount_xyz
     start_stamp_ns = int(start_stamp_ns)
 
     def stamp(t):
         return start_stamp_ns + int(round(float(t) * 1e9))
 
     with BagRecorder(out_dir, storage) as bag:
-        bag.write_tf(start_stamp_ns, [mount_transform(world_frame, sensor_frame, mount_xyz,
-                                                      mount_rpy)], static=True)
+        static = [mount_transform(world_frame, sensor_frame, mount_xyz, mount_rpy)]
+        static += hand_mount_transforms(sensor_frame, sensor.body_id)
+        bag.write_tf(start_stamp_ns, static, static=True)
         events = sorted([(stamp(t), 1, i) for i, t in enumerate(sensor.times)]
                         + [(stamp(t), 0, k) for k, t in enumerate(times)])
         for n, (stamp_ns, kind, index) in enumerate(events):
@@ -181,8 +204,12 @@ def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
                 transforms = skeleton_transforms(frame, sensor_frame)
                 if transforms:
                     bag.write_tf(stamp_ns, transforms)
+                    report = messages.diagnostic_array_message(
+                        stamp_ns, sensor_frame, [tracking_status(frame, len(transforms))])
+                    bag.write_message(TRACKING_TOPIC, messages.DIAGNOSTIC_ARRAY, report,
+                                      stamp_ns)
                     bag.write_markers(marker_topic, stamp_ns,
-                                      skeleton_markers(stamp_ns, transforms, frame.body_id))
+                                      skeleton_markers(stamp_ns, frame, sensor_frame))
             if progress and (n % 300 == 0 or n == len(events) - 1):
                 print(f'[bag] {Path(bvh_path).name}: {n + 1}/{len(events)} messages',
                       file=sys.stderr, flush=True)
