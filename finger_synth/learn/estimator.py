@@ -38,9 +38,10 @@ consecutive missing frames the recursion is dropped and the next valid frame res
 initial distribution.
 
 Smoothing (the paper's future work) adds no latency: on a switch of the likeliest sub-model (or
-a re-entry after a gap) the output keeps its previous trajectory (``y_{t-1}`` extrapolated by
-its last velocity) and the offset to the new target decays as a critically damped spring,
-``offset_k = offset_0 (1 + k / tau) exp(-k / tau)`` with ``tau = smoothing`` frames.
+the first valid frame after missing ones) the offset ``offset_0 = y_{t-1} - target_t`` between
+the previous output and the new target is carried and decays as a critically damped spring,
+``y_{t+k-1} = target_{t+k-1} + offset_0 (1 + k / tau) exp(-k / tau)`` for k = 1, 2, ... with
+``tau = smoothing`` frames; the target itself is never delayed.
 """
 
 from dataclasses import dataclass
@@ -171,7 +172,6 @@ class FingerEstimator:
         self._alpha = None
         self._gap = 0
         self._previous = None
-        self._before_previous = None
         self._last_submodel = -1
         self._offset = None
         self._since_switch = 0
@@ -290,11 +290,10 @@ class FingerEstimator:
     def _smooth(self, target, switched):
         """Critically damped decay of the output offset after a switch (no added latency)."""
         if self.smoothing > 0 and self._previous is not None and (switched or self._reentry):
-            expected = self._previous
-            if self._before_previous is not None and not self._reentry:
-                expected = 2 * self._previous - self._before_previous
-            self._offset = expected - target
-            self._since_switch = 0
+            self._offset = self._previous - target
+            # Decay starts on the switch frame itself: the output already moves toward the
+            # new target, so the smoother never holds a frame.
+            self._since_switch = 1
         self._reentry = False
         output = target
         if self._offset is not None:
@@ -303,7 +302,6 @@ class FingerEstimator:
             self._since_switch += 1
             if ratio > _SETTLED_RATIO:
                 self._offset = None
-        self._before_previous = self._previous
         self._previous = output
         return output.copy()
 
