@@ -41,7 +41,8 @@ named by that direction of motion:
 
 Each joint's local rotation ``Q`` is expressed in the orthonormal basis ``B = [b1, b2, d]``
 with ``b2`` the flexion axis and ``b1 = b2 x d``, and decomposed as intrinsic ``XYZ`` Euler
-angles: ``B^T Q B = Rx(u) Ry(flexion) Rz(twist)``. Abduction is ``u`` up to the sign that
+angles: ``B^T Q B = Rx(u) Ry(flexion) Rz(twist)``, of the two solutions the one with
+``|u| <= pi/2`` (so flexion may pass 90 degrees). Abduction is ``u`` up to the sign that
 turns ``b1`` into the abduction axis; twist about the bone is dropped, and so is ``u`` at
 the one-axis joints (PIP, DIP, thumb MCP and IP). ``finger_local_rotations`` is the inverse
 (with zero twist).
@@ -170,6 +171,25 @@ def _local_finger_rotations(motion, mapping, side, rotations):
     return local
 
 
+def _small_first_angle(euler):
+    """
+    Pick, of the two XYZ Euler solutions, the one whose first angle lies in [-pi/2, pi/2].
+
+    scipy keeps the middle (flexion) angle within [-pi/2, pi/2]; a finger flexed past 90
+    degrees then reads as (u + pi, pi - flexion, twist + pi). Abduction never reaches 90
+    degrees, so the other solution, (u, flexion, twist) with |u| <= pi/2, is the right one.
+    """
+    euler = np.array(euler, dtype=float)
+    flip = np.abs(euler[:, 0]) > np.pi / 2
+    if flip.any():
+        sub = euler[flip]
+        sub[:, 0] -= np.copysign(np.pi, sub[:, 0])
+        sub[:, 1] = np.copysign(np.pi, sub[:, 1]) - sub[:, 1]
+        sub[:, 2] -= np.copysign(np.pi, sub[:, 2])
+        euler[flip] = sub
+    return euler
+
+
 def finger_angles(motion, mapping, side, positions=None, rotations=None):
     """
     Compute the 20 one-axis finger angles of one hand per frame.
@@ -204,7 +224,7 @@ def finger_angles(motion, mapping, side, positions=None, rotations=None):
     for k, (j, basis, sign) in enumerate(frames):
         finger, joint = divmod(k, 3)
         in_basis = basis.T @ Rotation.from_quat(local[:, j]).as_matrix() @ basis
-        euler = Rotation.from_matrix(in_basis).as_euler('XYZ')
+        euler = _small_first_angle(Rotation.from_matrix(in_basis).as_euler('XYZ'))
         if joint == 0:
             out[:, 4 * finger] = sign * euler[:, 0]
             out[:, 4 * finger + 1] = euler[:, 1]
