@@ -82,14 +82,19 @@ def parse_body_frame(name: str, prefix: str = '') -> tuple[str, int] | None:
     return joint, int(body)
 
 
-def _usable_rotation(rotation) -> np.ndarray:
-    # The hand features use positions only; a broken quaternion (NaN, zero) must not cost the
-    # frame its positions, so it becomes the identity, as for joints without an orientation.
-    rotation = np.asarray(rotation, dtype=float)
-    if rotation.shape != (4,) or not np.all(np.isfinite(rotation)) \
-            or np.linalg.norm(rotation) < 1e-9:
-        return _IDENTITY.copy()
-    return rotation
+def _usable_rotations(rotations) -> np.ndarray:
+    """Return (n, 4) quaternions with every broken one (NaN, zero, wrong size) the identity."""
+    # The hand features use positions only; a broken quaternion must not cost the frame its
+    # positions, so it becomes the identity, as for joints without an orientation.
+    try:
+        out = np.array(rotations, dtype=float).reshape(len(rotations), 4)
+    except ValueError:
+        return np.array([_usable_rotations([q])[0] if np.size(q) == 4 else _IDENTITY
+                         for q in rotations]).reshape(-1, 4)
+    with np.errstate(invalid='ignore', over='ignore'):
+        bad = ~(np.isfinite(out).all(axis=1) & ((out * out).sum(axis=1) > 1e-18))
+    out[bad] = _IDENTITY
+    return out
 
 
 class FrameAssembler:
@@ -163,8 +168,9 @@ class FrameAssembler:
 
     def _assemble(self, body_id: int, stamp_ns: int,
                   joints: dict[str, StampedTransform]) -> AssembledFrame:
-        plain = [(t.parent, t.child, np.asarray(t.translation, dtype=float),
-                  _usable_rotation(t.rotation)) for t in joints.values()]
+        items = list(joints.values())
+        rotations = _usable_rotations([t.rotation for t in items])
+        plain = [(t.parent, t.child, t.translation, q) for t, q in zip(items, rotations)]
         frame = frame_from_transforms(plain, body_id, self.sensor_frame, prefix=self.prefix,
                                       time=stamp_ns * 1e-9)
         return AssembledFrame(body_id=body_id, stamp_ns=stamp_ns, frame=frame,

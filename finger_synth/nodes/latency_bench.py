@@ -1,0 +1,253 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+Latency benchmark of finger_synth_node: TF in, JointState out, over DDS, at 30 Hz.
+
+Starts the synthesis node as its own process, publishes ``/tf`` for 1..N bodies from this
+process at the sensor rate (one TFMessage per body and frame, as the bridge does, stamped
+with now()), and receives ``/finger_joint_states``. Latency is receive time minus the header
+stamp the node echoes: DDS both ways plus gathering, features, estimator and publishing. Also
+reported: the node's own processing time (status ``latency_ms``) and the output rate per
+body. Prints a table and writes JSON.
+
+Usage::
+
+    python -m finger_synth.nodes.latency_bench --model model.npz --bodies 1 6 --seconds 10 \\
+        --json out/latency.json
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from finger_synth.sensor.tf_layout import skeleton_transforms
+from finger_synth.synthesis.skeleton_motion import waving_frames
+from geometry_msgs.msg import TransformStamped
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
+
+RATE = 30.0
+
+
+def synthetic_model(path):
+    """Write a model of synthetic HHMM chains (40 sub-models x 30 states) when none is given."""
+    from finger_synth.learn.features import HandFeatureSpec
+    from finger_synth.learn.hhmm import make_synthetic_hhmm
+    from finger_synth.learn.model import FingerModel
+    from finger_synth.learn.model_file import save_model
+    from finger_synth.motion.finger_angles import joint_names
+    spec = HandFeatureSpec()
+    sides = ('left', 'right')
+    model = FingerModel(hands={side: make_synthetic_hhmm(40, 30, n_hand=spec.n_features,
+                                                         seed=k)
+                               for k, side in enumerate(sides)},
+                        feature_spec=spec.to_dict(),
+                        joint_names={side: joint_names(side) for side in sides},
+                        metadata={'note': 'synthetic chains, latency benchmark only'})
+    save_model(model, path)
+    return path
+
+
+def percentile_summary(values) -> dict:
+    """Return median, p99, max and count of ``values`` (ms), NaN when empty."""
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return {'median_ms': float('nan'), 'p99_ms': float('nan'), 'max_ms': float('nan'),
+                'count': 0}
+    return {'median_ms': float(np.median(values)), 'p99_ms': float(np.percentile(values, 99)),
+            'max_ms': float(values.max()), 'count': int(values.size)}
+
+
+def _tf_messages(frames, stamp_ns):
+    """One TFMessage per body, every transform stamped ``stamp_ns``."""
+    sec, nanosec = divmod(stamp_ns, 10**9)
+    out = []
+    for frame in frames:
+        msg = TFMessage()
+        for parent, child, translation, rotation in skeleton_transforms(frame):
+            t = TransformStamped()
+            t.header.stamp.sec, t.header.stamp.nanosec = sec, nanosec
+            t.header.frame_id, t.child_frame_id = parent, child
+            tr, q = t.transform.translation, t.transform.rotation
+            tr.x, tr.y, tr.z = (float(v) for v in translation)
+            q.x, q.y, q.z, q.w = (float(v) for v in rotation)
+            msg.transforms.append(t)
+        out.append(msg)
+    return out
+
+
+class Probe:
+    """Publish TF for ``n_bodies`` at RATE and time the JointStates that come back."""
+
+    def __init__(self, context, n_bodies: int, seconds: float):
+        self.node = rclpy.create_node('finger_synth_latency_probe', context=context)
+        self.n_bodies = n_bodies
+        self.seconds = seconds
+        self.tf = self.node.create_publisher(TFMessage, '/tf', 100)
+        self.latencies = []
+        self.processing = []
+        self.received = {}
+        self.measuring = False
+        self.node.create_subscription(JointState, '/finger_joint_states', self._on_state, 100)
+        self.node.create_subscription(DiagnosticArray, '/finger_synth/status',
+                                      self._on_status, 100)
+        n_frames = int(RATE * (seconds + 4.0))
+        self.frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
+                       for b in range(n_bodies)]
+
+    def _on_state(self, msg):
+        now = time.time_ns()
+        if not self.measuring:
+            return
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        self.latencies.append((now - stamp) * 1e-6)
+        self.received[msg.header.frame_id] = self.received.get(msg.header.frame_id, 0) + 1
+
+    def _on_status(self, msg):
+        if self.measuring:
+            for status in msg.status:
+                for kv in status.values:
+                    if kv.key == 'latency_ms':
+                        self.processing.append(float(kv.value))
+
+    def run(self, warmup: float = 2.0) -> dict:
+        """Publish for warm-up + seconds; return the figures of the measured part."""
+        period = 1.0 / RATE
+        start = time.perf_counter()
+        n_warm = int(warmup * RATE)
+        n_total = n_warm + int(self.seconds * RATE)
+        for i in range(n_total):
+            if i == n_warm:
+                self.measuring = True
+                measure_start = time.perf_counter()
+            delay = start + i * period - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            for msg in _tf_messages([f[i] for f in self.frames], time.time_ns()):
+                self.tf.publish(msg)
+        time.sleep(0.3)  # the last answers
+        self.measuring = False
+        elapsed = time.perf_counter() - measure_start
+        rates = [count / elapsed for count in self.received.values()]
+        result = {'bodies': self.n_bodies, 'seconds': round(elapsed, 3),
+                  'input_rate_hz': RATE,
+                  'output_rate_hz_per_body': float(np.mean(rates)) if rates else 0.0,
+                  'bodies_seen': len(self.received)}
+        result['tf_to_joint_state'] = percentile_summary(self.latencies)
+        result['node_processing'] = percentile_summary(self.processing)
+        return result
+
+
+def start_node(model_path, log):
+    """Start finger_synth_node with the package defaults and this model."""
+    config = Path(__file__).resolve().parents[2] / 'config' / 'finger_synth.yaml'
+    args = [sys.executable, '-m', 'finger_synth.nodes.finger_synth_node', '--ros-args']
+    if config.is_file():
+        args += ['--params-file', str(config)]
+    args += ['-p', f'model_path:={model_path}']
+    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+
+
+def wait_matched(probe, timeout=30.0) -> bool:
+    """Wait until the node subscribes to /tf and publishes JointState."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if probe.tf.get_subscription_count() > 0 and \
+                probe.node.count_publishers('/finger_joint_states') > 0:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def format_table(results) -> str:
+    """Return the results as a plain-text table."""
+    lines = ['bodies  output Hz/body  TF->JointState median / p99 / max (ms)  '
+             'node processing median / p99 (ms)']
+    for r in results:
+        lat, proc = r['tf_to_joint_state'], r['node_processing']
+        lines.append(f"{r['bodies']:>6}  {r['output_rate_hz_per_body']:>14.2f}  "
+                     f"{lat['median_ms']:>12.2f} / {lat['p99_ms']:6.2f} / {lat['max_ms']:6.2f}"
+                     f"{'':>10}{proc['median_ms']:>8.2f} / {proc['p99_ms']:6.2f}")
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    """Run the benchmark; return 0, or 1 when the node does not come up."""
+    parser = argparse.ArgumentParser(prog='latency_bench', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--model', help='model file (default: a synthetic 2 x 1200-state one)')
+    parser.add_argument('--bodies', type=int, nargs='+', default=[1, 6])
+    parser.add_argument('--seconds', type=float, default=10.0, help='measured seconds per run')
+    parser.add_argument('--json', help='write the results here')
+    args = parser.parse_args(argv)
+    # Loopback only, and a domain of its own so that other graphs on the machine stay out.
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+    os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+    with tempfile.TemporaryDirectory() as scratch:
+        model = args.model or synthetic_model(Path(scratch) / 'synthetic.npz')
+        context = rclpy.context.Context()
+        rclpy.init(context=context)
+        results = []
+        try:
+            for n_bodies in args.bodies:
+                log = open(Path(scratch) / f'node_{n_bodies}.log', 'w')
+                process = start_node(model, log)
+                probe = Probe(context, n_bodies, args.seconds)
+                executor = SingleThreadedExecutor(context=context)
+                executor.add_node(probe.node)
+                thread = threading.Thread(target=executor.spin, daemon=True)
+                thread.start()
+                try:
+                    if not wait_matched(probe):
+                        print('latency_bench: the node did not come up:\n'
+                              + (Path(scratch) / f'node_{n_bodies}.log').read_text(),
+                              file=sys.stderr)
+                        return 1
+                    print(f'latency_bench: {n_bodies} bodies, {args.seconds:g} s ...',
+                          file=sys.stderr, flush=True)
+                    results.append(probe.run())
+                finally:
+                    executor.shutdown()
+                    probe.node.destroy_node()
+                    process.send_signal(2)
+                    try:
+                        process.wait(timeout=10)
+                    except subprocess.TimeoutExpired:
+                        process.kill()
+                    log.close()
+        finally:
+            rclpy.shutdown(context=context)
+    report = {'model': str(args.model or 'synthetic'), 'rate_hz': RATE,
+              'blas_threads': os.environ.get('OPENBLAS_NUM_THREADS', 'unset'),
+              'results': results}
+    print(format_table(results))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(report, indent=1) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
