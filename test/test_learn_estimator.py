@@ -31,7 +31,7 @@ def _chains(n_segments=10, frames=6, seed=0):
 
 
 def _grammar_stream(chains, n_segments, seed):
-    """Representative frames of sub-models visited in an order the phase priors allow."""
+    """Return representative frames of sub-models visited in an order the priors allow."""
     rng = np.random.default_rng(seed)
     by_phase = [[k for k, c in enumerate(chains) if c.phase == p] for p in range(5)]
     order = [int(rng.integers(len(chains)))]

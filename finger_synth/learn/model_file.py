@@ -30,6 +30,7 @@ failure (bad zip, truncation, missing member, other version, wrong shape or dtyp
 """
 
 import json
+import math
 from pathlib import Path
 import zipfile
 
@@ -133,7 +134,7 @@ def _read_member(archive, name, path):
             if dtype.hasobject or dtype.kind not in _ALLOWED_KINDS or dtype.fields:
                 raise ModelFileError(path, field, f'refused dtype {dtype} (no objects, no '
                                      'records: the loader never unpickles)')
-            count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+            count = math.prod(int(n) for n in shape)
             size = count * dtype.itemsize
             declared = archive.getinfo(name).file_size
             if count < 0 or size > declared:
@@ -147,9 +148,11 @@ def _read_member(archive, name, path):
             from None
     if len(data) != size:
         raise ModelFileError(path, field, f'truncated: {len(data)} of {size} bytes')
-    array = np.frombuffer(data, dtype=dtype)
     order = 'F' if fortran else 'C'
-    return array.reshape(shape, order=order).copy()
+    try:
+        return np.frombuffer(data, dtype=dtype).reshape(shape, order=order).copy()
+    except ValueError as error:
+        raise ModelFileError(path, field, f'inconsistent header: {error}') from None
 
 
 def _read_archive(path):

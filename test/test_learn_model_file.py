@@ -1,0 +1,236 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Model file: round trip, refusals with named fields, no unpickling, a bounded fuzz."""
+
+import json
+
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
+
+from finger_synth.learn.hhmm import make_synthetic_hhmm
+from finger_synth.learn.model import FingerModel
+from finger_synth.learn.model_file import FORMAT_VERSION, load_model, ModelFileError, save_model
+
+N_HAND, N_FINGER = 3, 2
+UNPICKLED = []
+
+
+def _spring():
+    UNPICKLED.append(True)
+    return 0
+
+
+class _Trap:
+    """An object whose unpickling would leave a trace."""
+
+    def __reduce__(self):
+        return (_spring, ())
+
+
+def _model():
+    return FingerModel(
+        hands={'left': make_synthetic_hhmm(4, 3, N_HAND, N_FINGER, seed=1,
+                                           covariance_type='full', store_covariances=True),
+               'right': make_synthetic_hhmm(6, 2, N_HAND, N_FINGER, seed=2,
+                                            covariance_type='tied', exit_probability=0.25)},
+        feature_spec={'features': ['wrist_orientation'], 'weights': [1.0, 0.5]},
+        skeleton_mapping={'preset': 'vicon', 'roles': {'wrist_r': 'RightHand'}},
+        joint_names={'left': ['lh_a', 'lh_b'], 'right': ['rh_a', 'rh_b']},
+        training_params={'static_threshold': 0.05, 'min_length': 3},
+        fingerprint='sha256:0123abcd',
+        metadata={'table1': [[1, 2], [3, 4]], 'note': 'ünïcode'})
+
+
+@pytest.fixture(scope='module')
+def saved(tmp_path_factory):
+    path = tmp_path_factory.mktemp('model') / 'model.npz'
+    save_model(_model(), path)
+    return path
+
+
+def _members(path):
+    with np.load(path, allow_pickle=False) as archive:  # our own file: plain arrays
+        return {name: archive[name] for name in archive.files}
+
+
+def _rewrite(members, path, **changes):
+    members = dict(members)
+    for name, value in changes.items():
+        if value is None:
+            del members[name]
+        else:
+            members[name] = value
+    with open(path, 'wb') as stream:
+        np.savez(stream, **members)
+    return path
+
+
+def _with_metadata(members, **updates):
+    document = json.loads(members['metadata'].tobytes().decode())
+    document.update(updates)
+    return np.frombuffer(json.dumps(document).encode(), dtype=np.uint8)
+
+
+def test_round_trip_keeps_every_array_and_field(saved):
+    original = _model()
+    loaded = load_model(saved)
+    assert sorted(loaded.hands) == ['left', 'right']
+    for side in ('left', 'right'):
+        before, after = original.hands[side].to_arrays(), loaded.hands[side].to_arrays()
+        assert sorted(before) == sorted(after)
+        for name in before:
+            np.testing.assert_array_equal(after[name], before[name], err_msg=f'{side}.{name}')
+            assert after[name].dtype == before[name].dtype
+    for field in ('feature_spec', 'skeleton_mapping', 'joint_names', 'training_params',
+                  'fingerprint', 'metadata'):
+        assert getattr(loaded, field) == getattr(original, field)
+    hand = np.random.default_rng(0).normal(size=(30, N_HAND))
+    for side in ('left', 'right'):
+        ours = original.estimator(side).filter_batch(hand)
+        theirs = loaded.estimator(side).filter_batch(hand)
+        np.testing.assert_array_equal(ours.fingers, theirs.fingers)
+
+
+def test_save_accepts_the_interfaces_md_argument_order(tmp_path):
+    path = tmp_path / 'swapped.npz'
+    save_model(path, _model())
+    assert load_model(path).fingerprint == 'sha256:0123abcd'
+
+
+def test_save_refuses_what_cannot_be_stored(tmp_path):
+    model = _model()
+    model.metadata = {'bad': object()}
+    with pytest.raises(ValueError, match='JSON'):
+        save_model(model, tmp_path / 'x.npz')
+    with pytest.raises(ValueError, match='at least one hand'):
+        save_model(FingerModel(), tmp_path / 'y.npz')
+    with pytest.raises(ValueError, match='unknown side'):
+        save_model(FingerModel(hands={'middle': _model().hands['left']}), tmp_path / 'z.npz')
+
+
+def test_another_format_version_is_refused(saved, tmp_path):
+    members = _members(saved)
+    path = _rewrite(members, tmp_path / 'v2.npz',
+                    metadata=_with_metadata(members, format_version=FORMAT_VERSION + 1))
+    with pytest.raises(ModelFileError, match='format_version.*version 2') as caught:
+        load_model(path)
+    assert caught.value.path == str(path) and caught.value.field == 'metadata.format_version'
+
+
+@pytest.mark.parametrize('fraction', [0.0, 0.1, 0.5, 0.9, 0.999])
+def test_a_truncated_file_is_refused(saved, tmp_path, fraction):
+    data = saved.read_bytes()
+    path = tmp_path / 'cut.npz'
+    path.write_bytes(data[:int(len(data) * fraction)])
+    with pytest.raises(ModelFileError, match='cut.npz'):
+        load_model(path)
+
+
+@pytest.mark.parametrize('field, value, message', [
+    ('right.means', np.zeros((5, 5)), 'right.means: expected shape'),
+    ('left.covariances', np.zeros((12, 5, 4)), 'left.covariances: expected shape'),
+    ('right.gains', np.zeros((6, 2, 3), dtype=np.int64), 'right.gains: expected dtype'),
+    ('left.submodel_length', np.array([3, 3, 0, 3]), 'left.submodel_length'),
+    ('right.hand_covariances', -np.ones((6, 3, 3)), 'right.hand_covariances'),
+    ('right.gains', None, 'right.gains: missing'),
+    ('metadata', None, 'metadata: missing'),
+    ('metadata', np.frombuffer(b'{not json', dtype=np.uint8), 'metadata: invalid JSON'),
+    ('metadata', np.zeros(3), 'metadata: expected a 1-D uint8'),
+    ('left.means', np.array(['a', 'b']), 'left.means: expected dtype'),
+])
+def test_wrong_or_missing_arrays_are_refused_naming_the_field(saved, tmp_path, field, value,
+                                                              message):
+    path = _rewrite(_members(saved), tmp_path / 'bad.npz', **{field: value})
+    with pytest.raises(ModelFileError, match=message):
+        load_model(path)
+
+
+@pytest.mark.parametrize('updates, message', [
+    ({'format': 'other'}, 'metadata.format'),
+    ({'hands': ['left', 'up']}, 'metadata.hands'),
+    ({'hands': ['left', 'right', 'right'][:0]}, 'metadata.hands'),
+    ({'joint_names': []}, 'metadata.joint_names'),
+    ({'fingerprint': 5}, 'metadata.fingerprint'),
+])
+def test_bad_metadata_is_refused(saved, tmp_path, updates, message):
+    members = _members(saved)
+    path = _rewrite(members, tmp_path / 'meta.npz', metadata=_with_metadata(members, **updates))
+    with pytest.raises(ModelFileError, match=message):
+        load_model(path)
+
+
+def test_object_arrays_are_refused_without_unpickling(saved, tmp_path):
+    members = _members(saved)
+    path = _rewrite(members, tmp_path / 'pickled.npz',
+                    **{'right.means': np.array([_Trap(), _Trap()], dtype=object)})
+    with pytest.raises(ModelFileError, match='right.means: refused dtype object'):
+        load_model(path)
+    assert UNPICKLED == []
+    # The trap is real: numpy would run it if allowed to unpickle.
+    with np.load(path, allow_pickle=True) as archive:
+        archive['right.means']
+    assert UNPICKLED == [True, True]
+    UNPICKLED.clear()
+
+
+def test_not_a_model_file_is_refused(tmp_path):
+    with pytest.raises(ModelFileError, match='no such file'):
+        load_model(tmp_path / 'missing.npz')
+    text = tmp_path / 'text.npz'
+    text.write_text('hello')
+    with pytest.raises(ModelFileError, match='not a model file'):
+        load_model(text)
+    foreign = tmp_path / 'foreign.npz'
+    np.savez(foreign, a=np.zeros(3))
+    with pytest.raises(ModelFileError, match='metadata: missing'):
+        load_model(foreign)
+
+
+def _load_or_refuse(path):
+    try:
+        load_model(path)
+    except ModelFileError:
+        pass
+
+
+@settings(max_examples=60, derandomize=True, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(edits=st.lists(st.tuples(st.floats(0, 1, exclude_max=True), st.integers(0, 255)),
+                      min_size=1, max_size=8),
+       cut=st.one_of(st.none(), st.floats(0, 1)))
+def test_fuzzed_bytes_raise_nothing_but_model_file_error(saved, tmp_path, edits, cut):
+    data = bytearray(saved.read_bytes())
+    for where, byte in edits:
+        data[int(where * len(data))] = byte
+    if cut is not None:
+        data = data[:int(cut * len(data))]
+    path = tmp_path / 'fuzz.npz'
+    path.write_bytes(bytes(data))
+    _load_or_refuse(path)
+
+
+ARRAYS = st.builds(
+    lambda dtype, shape: np.zeros(shape, dtype=dtype) + (1 if dtype != 'U3' else ''),
+    st.sampled_from(['f8', 'i8', 'u1', 'f4', '?', 'U3']),
+    st.lists(st.integers(0, 4), min_size=0, max_size=3).map(tuple))
+
+
+@settings(max_examples=60, derandomize=True, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(field=st.sampled_from(sorted(_model().hands['right'].to_arrays())), value=ARRAYS)
+def test_fuzzed_arrays_raise_nothing_but_model_file_error(saved, tmp_path, field, value):
+    path = _rewrite(_members(saved), tmp_path / 'fuzz_array.npz', **{'right.' + field: value})
+    _load_or_refuse(path)
