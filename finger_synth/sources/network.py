@@ -93,7 +93,10 @@ class NetworkReceiver:
         kind = socket.SOCK_DGRAM if self.protocol == 'udp' else socket.SOCK_STREAM
         sock = socket.socket(socket.AF_INET, kind)
         try:
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            if self.protocol == 'tcp':
+                # Rebinding after a restart must not wait for TIME_WAIT; for UDP the option
+                # would let two receivers share a port silently, so it stays off there.
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             sock.bind((self.host, self.port))
             if self.protocol == 'tcp':
                 sock.listen(self.max_clients)

@@ -19,8 +19,11 @@ Follows the sensor layer's convention (:mod:`finger_synth.sensor.kinect`): a joi
 points along the bone toward its child (``BONE_CHILD``), z is the bone's normal, x = y cross z.
 Positions fix y but not the twist about it; the twist is pinned by taking z as the component of
 the body's forward direction (out of the chest, from the shoulder and hip lines and the spine)
-perpendicular to the bone, and the body's left direction where the bone points forward. So a
-derived twist follows the torso, not the forearm's roll: it is a stand-in, documented as such.
+perpendicular to the bone, and the body's up direction where the bone points forward (the
+projection's own rule, :mod:`finger_synth.sensor.projection`, with the rest pose replaced by
+the current torso). Wrists and hands take the twist from the thumb instead (the thumb joint
+lies near the radial side, where the normal of these bones points, :data:`THUMB_TWIST` off),
+so the hand's roll shows; the other bones' twist follows the torso: a stand-in.
 """
 
 from finger_synth.sensor.kinect import BONE_CHILD, JOINT_INDEX, N_JOINTS, TrackingState
@@ -31,6 +34,12 @@ from scipy.spatial.transform import Rotation
 
 _J = JOINT_INDEX
 _EPS = 1e-6
+# Joints whose twist the thumb shows: the thumb lies on the radial side, where the projection
+# puts the normal (z) of these bones in a palm-down rest pose.
+_FOREARM = {_J[joint + side]: side for side in ('Left', 'Right') for joint in ('Wrist', 'Hand')}
+# Angle from the wrist's normal to the thumb about the bone, toward +x for the left hand and
+# -x for the right (the reference rig's rest hand: thumb joint at 17 degrees from the normal).
+THUMB_TWIST = {'Left': 0.30, 'Right': -0.30}
 
 
 def _unit(v: np.ndarray) -> np.ndarray | None:
@@ -40,11 +49,11 @@ def _unit(v: np.ndarray) -> np.ndarray | None:
 
 def body_axes(positions: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
-    Return the body's (forward, left) unit vectors in camera space.
+    Return the body's (forward, up) unit vectors in camera space.
 
-    Forward points out of the performer's chest, left to the performer's left. Falls back to
-    a performer facing the sensor (forward = camera +z, left = camera -x) when the shoulders,
-    hips or spine are missing.
+    Forward points out of the performer's chest, up along the spine. Falls back to a
+    performer standing upright facing the sensor (forward = camera -z, up = camera +y) when
+    the shoulders, hips or spine are missing.
     """
     up = None
     if valid[_J['SpineShoulder']] and valid[_J['SpineBase']]:
@@ -58,12 +67,12 @@ def body_axes(positions: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.
     if up is None:
         up = np.array([0.0, 1.0, 0.0])
     if left is None:
+        # A performer facing the sensor has their left on the sensor's right (camera -x).
         left = np.array([-1.0, 0.0, 0.0])
     forward = _unit(np.cross(left, up))
     if forward is None:
-        return np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0])
-    left = _unit(np.cross(up, forward))
-    return forward, left
+        return np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])
+    return forward, _unit(np.cross(forward, left))
 
 
 def orientations_from_positions(positions: np.ndarray, tracking: np.ndarray) -> np.ndarray:
@@ -94,7 +103,12 @@ def orientations_from_positions(positions: np.ndarray, tracking: np.ndarray) -> 
         raise ValueError(f'positions must be ({N_JOINTS}, 3) and tracking ({N_JOINTS},), got '
                          f'{positions.shape} and {tracking.shape}')
     valid = (tracking != TrackingState.NOT_TRACKED) & np.isfinite(positions).all(axis=1)
-    forward, left = body_axes(positions, valid)
+    forward, up = body_axes(positions, valid)
+    radial = {}
+    for side in ('Left', 'Right'):
+        wrist, thumb = _J['Wrist' + side], _J['Thumb' + side]
+        if valid[wrist] and valid[thumb]:
+            radial[side] = positions[thumb] - positions[wrist]
     out = np.full((N_JOINTS, 4), np.nan)
     for j in range(N_JOINTS):
         child = BONE_CHILD[j]
@@ -103,7 +117,14 @@ def orientations_from_positions(positions: np.ndarray, tracking: np.ndarray) -> 
         y = _unit(positions[child] - positions[j])
         if y is None:
             continue
-        for reference in (forward, left):
+        references = (forward, up)
+        side = _FOREARM.get(j)
+        if side in radial:
+            thumb = _unit(radial[side] - np.dot(radial[side], y) * y)
+            if thumb is not None:
+                c, s = np.cos(THUMB_TWIST[side]), np.sin(THUMB_TWIST[side])
+                references = (c * thumb - s * np.cross(y, thumb),) + references
+        for reference in references:
             z = _unit(reference - np.dot(reference, y) * y)
             if z is not None and abs(np.dot(reference, y)) < 0.95:
                 break

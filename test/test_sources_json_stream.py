@@ -1,0 +1,113 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The json_stream source over real loopback sockets: UDP datagrams and newline-delimited TCP."""
+
+import json
+import socket
+import time
+
+from finger_synth.sensor.kinect import JOINT_INDEX, TrackingState
+from finger_synth.sources.base import SourceError
+from finger_synth.sources.body_json import MAX_MESSAGE_BYTES
+from finger_synth.sources.json_stream import JsonStreamSource
+
+import numpy as np
+import pytest
+
+
+def message(t, body_id=1, x=0.0):
+    joints = {'SpineBase': {'p': [x, -0.3, 2.0], 's': 'Tracked'},
+              'SpineMid': {'p': [x, 0.0, 2.0], 's': 'Tracked'},
+              'WristRight': {'p': [x - 0.4, 0.0, 1.8], 'q': [0, 0, 0, 1], 's': 'Inferred'}}
+    return json.dumps({'t': t, 'bodies': [{'id': body_id, 'joints': joints}]})
+
+
+def wait_for(source, count, timeout=5.0):
+    frames = []
+    deadline = time.monotonic() + timeout
+    while len(frames) < count and time.monotonic() < deadline:
+        frames.extend(source.poll())
+        time.sleep(0.01)
+    return frames
+
+
+def test_udp_datagrams_become_frames_and_garbage_is_dropped_and_counted():
+    warnings = []
+    with JsonStreamSource('udp', port=0, warn=warnings.append, throttle_period=60.0) as source:
+        host, port = source.address
+        assert host == '127.0.0.1'
+        sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sender.sendto(b'\xff\xfe not json', (host, port))
+            sender.sendto(message(1.0).encode(), (host, port))
+            sender.sendto(b'{"bodies": [{"id": 1, "joints": {"Nose": {}}}]}', (host, port))
+            sender.sendto(message(1.1, body_id=2, x=0.5).encode(), (host, port))
+            frames = wait_for(source, 2)
+        finally:
+            sender.close()
+    assert [(f.time, f.body_id) for f in frames] == [(1.0, 1), (1.1, 2)]
+    wrist = JOINT_INDEX['WristRight']
+    assert frames[0].tracking[wrist] == TrackingState.INFERRED
+    np.testing.assert_allclose(frames[1].positions[JOINT_INDEX['SpineBase']], [0.5, -0.3, 2.0])
+    # The spine base lacked an orientation: derived from the positions (y toward SpineMid).
+    spine = frames[0].orientations[JOINT_INDEX['SpineBase']]
+    assert np.isfinite(spine).all()
+    assert source.throttle.dropped == 2
+    assert len(warnings) == 1 and 'not a JSON object' in warnings[0]
+
+
+def test_tcp_lines_split_across_packets_and_over_long_lines_are_skipped():
+    with JsonStreamSource('tcp', port=0, throttle_period=60.0) as source:
+        client = socket.create_connection(source.address)
+        try:
+            first = message(2.0).encode() + b'\r\n'
+            client.sendall(first[:10])
+            time.sleep(0.05)
+            client.sendall(first[10:])
+            client.sendall(b'x' * (MAX_MESSAGE_BYTES + 10) + b'\n')
+            client.sendall(b'x' * (3 * MAX_MESSAGE_BYTES))  # no newline yet: bounded buffer
+            client.sendall(b'\n' + message(2.1).encode() + b'\n\n')
+            frames = wait_for(source, 2)
+        finally:
+            client.close()
+    assert [f.time for f in frames] == [2.0, 2.1]
+    assert source.throttle.dropped == 2
+
+
+def test_tcp_refuses_clients_beyond_the_limit():
+    with JsonStreamSource('tcp', port=0, max_clients=1, throttle_period=60.0) as source:
+        first = socket.create_connection(source.address)
+        time.sleep(0.1)
+        second = socket.create_connection(source.address)
+        try:
+            second.settimeout(2.0)
+            assert second.recv(10) == b''  # closed by the source
+            first.sendall(message(3.0).encode() + b'\n')
+            assert [f.time for f in wait_for(source, 1)] == [3.0]
+        finally:
+            first.close()
+            second.close()
+    assert source.throttle.dropped == 1
+
+
+def test_a_taken_port_and_bad_options_fail_at_start_with_a_clear_error():
+    with JsonStreamSource('udp', port=0) as source:
+        port = source.address[1]
+        with pytest.raises(SourceError, match=f'cannot bind udp 127.0.0.1:{port}'):
+            JsonStreamSource('udp', port=port).start()
+    with pytest.raises(SourceError, match='protocol'):
+        JsonStreamSource('sctp')
+    with pytest.raises(SourceError, match='port'):
+        JsonStreamSource('udp', port=70000)
