@@ -22,10 +22,10 @@ from finger_synth.sources.orientation import body_axes, orientations_from_positi
 from finger_synth.sources.osc import OscSource
 
 import numpy as np
+import pytest
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 from pythonosc.udp_client import SimpleUDPClient
-import pytest
 from scipy.spatial.transform import Rotation
 
 
@@ -38,7 +38,7 @@ class FakeClock:
 
 
 def standing_pose():
-    """A performer 2 m in front of the sensor, facing it, arms hanging (camera space)."""
+    """Return a performer 2 m in front of the sensor, facing it, arms hanging (camera space)."""
     # Camera x is the sensor's left = the performer's right when they face the sensor.
     p = {'SpineBase': (0, 0.0, 2), 'SpineMid': (0, 0.3, 2), 'SpineShoulder': (0, 0.55, 2),
          'Neck': (0, 0.62, 2), 'Head': (0, 0.75, 2),
