@@ -32,9 +32,9 @@ Default layout (``generate_corpus(out_dir, seed=0)``):
 - Every take is a different performer (body proportions), tempo, amplitude and hold length.
 - 120 fps, Vicon / MotionBuilder joint names, metres, Y up, facing +Z.
 - ``labels.csv``: ``file,class,start_frame,end_frame`` rows covering each take end to end in
-  order; frames are 0-based, ``end_frame`` exclusive (a Python slice); ``class`` is empty for
-  rest and transition stretches. A gesture's row spans its preparation to the end of its
-  retraction.
+  order; frames are 0-based and both ends inclusive (the next row starts at ``end_frame + 1``);
+  ``class`` is empty for rest and transition stretches. A gesture's row spans its preparation
+  to the end of its retraction.
 - ``corpus.json``: the seed, the generator version and each take's performer and style.
 """
 
@@ -293,7 +293,7 @@ def generate_take(spec, seed=0, fps=FPS):
         The take (Vicon names, metres, channels Xposition Yposition Zposition on the root,
         then Zrotation Xrotation Yrotation on every joint).
     labels : list of (str, int, int)
-        ``(class or '', start_frame, end_frame)`` rows covering the take, end exclusive.
+        ``(class or '', start_frame, end_frame)`` rows covering the take, ends inclusive.
     info : dict
         The performer's proportions and style (JSON-friendly).
 
@@ -320,17 +320,17 @@ def generate_take(spec, seed=0, fps=FPS):
 
 
 def _label_rows(intervals, fps, n_frames):
-    """Tile [0, n_frames) with gesture rows and unlabelled gaps, end exclusive."""
+    """Tile frames 0 .. n_frames - 1 with gesture rows and unlabelled gaps, ends inclusive."""
     rows, cursor = [], 0
     for cls, start, end in intervals:
         first = max(int(round(start * fps)), cursor)
-        last = min(int(round(end * fps)), n_frames)
+        last = min(int(round(end * fps)), n_frames) - 1
         if first > cursor:
-            rows.append(('', cursor, first))
+            rows.append(('', cursor, first - 1))
         rows.append((cls, first, last))
-        cursor = last
+        cursor = last + 1
     if cursor < n_frames:
-        rows.append(('', cursor, n_frames))
+        rows.append(('', cursor, n_frames - 1))
     return rows
 
 

@@ -115,7 +115,8 @@ def _check_array(name, value, shape, dtype=float):
     array = np.asarray(value, dtype=dtype)
     if array.ndim != len(shape) or any(s is not None and a != s
                                        for a, s in zip(array.shape, shape)):
-        wanted = '(' + ', '.join('N' if s is None else str(s) for s in shape) + ')'
+        wanted = '(' + ', '.join('N' if s is None else str(s) for s in shape)
+        wanted += ',)' if len(shape) == 1 else ')'
         raise ValueError(f'{name} must have shape {wanted}, got {array.shape}')
     return array
 
