@@ -23,13 +23,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-QUIET = dict(position_std=0.0, drift_std=0.0, orientation_std=0.0, inferred_rate=0.0,
-             lost_rate=0.0, drop_probability=0.0)
+QUIET = {'position_std': 0.0, 'drift_std': 0.0, 'orientation_std': 0.0, 'inferred_rate': 0.0,
+         'lost_rate': 0.0, 'drop_probability': 0.0}
 
 
 @pytest.fixture(scope='module')
 def clean():
-    """A noise-free 30 Hz sensor recording of one synthetic take."""
+    """Record one synthetic take with a perfect sensor at 30 Hz."""
     motion, _, _ = generate_take(TakeSpec('rep01', 'protocol', 0), seed=2)
     mapping = resolve_mapping('vicon', motion.skeleton)
     return simulate_take(motion, mapping, SensorNoise.none(), seed=0)
