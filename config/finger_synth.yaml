@@ -33,8 +33,8 @@ finger_synth_node:
     # less far behind, the frame is out of order and dropped.
     restart_jump: 1.0
     fallback_rate: 30.0
-    # Hand URDF whose joint limits clip the output ('' = no clipping).
-    urdf_path: ''
+    # Hand URDF whose joint limits clip the output ('' = no clipping); package:// or a path.
+    urdf_path: package://finger_synth/urdf/hands.urdf
     # rosbag2 directory to record the output into ('' = none).
     record_bag: ''
     warn_period: 2.0

@@ -33,6 +33,7 @@ from finger_synth.learn.model import FingerModel
 from finger_synth.learn.model_file import load_model, save_model
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.sensor.tf_layout import frame_from_transforms, skeleton_transforms
+from finger_synth.synthesis.joint_limits import read_joint_limits
 from finger_synth.synthesis.skeleton_motion import waving_frames
 
 import numpy as np
@@ -196,7 +197,14 @@ def stamp_ns(frame):
 
 
 def reference(model_file, frames_transforms):
-    """Core estimator output for what was sent: (stamp_ns, transforms) pairs of one body."""
+    """
+    Core estimator output for what was sent: (stamp_ns, transforms, body) of one body.
+
+    Clipped to the URDF's limits, as the node does with its default urdf_path.
+    """
+    limits = read_joint_limits(REPO / 'urdf' / 'hands.urdf')
+    lower = np.array([limits[n][0] for n in NAMES])
+    upper = np.array([limits[n][1] for n in NAMES])
     model = load_model(model_file)
     spec = HandFeatureSpec.from_dict(model.feature_spec)
     columns = []
@@ -208,7 +216,7 @@ def reference(model_file, frames_transforms):
             frame = frame_from_transforms(transforms, body, time=stamp * 1e-9)
             rows.append(estimator.filter(stream.update(frame)).fingers)
         columns.append(np.array(rows))
-    return np.concatenate(columns, axis=1)
+    return np.clip(np.concatenate(columns, axis=1), lower, upper)
 
 
 def send(harness, frames, edit=None):
@@ -310,7 +318,10 @@ def test_lost_body_eases_to_the_relaxed_pose_and_is_dropped(graph, model_file):
     lost = [s for s in harness.status(5) if s['lost'] == 'true']
     assert len(lost) >= 10 and len(got) == 15 + len(lost)
     model = load_model(model_file)
-    relaxed = np.concatenate([model.hands[s].means_[:, -20:].mean(axis=0) for s in SIDES])
+    limits = read_joint_limits(REPO / 'urdf' / 'hands.urdf')
+    relaxed = np.clip(
+        np.concatenate([model.hands[s].means_[:, -20:].mean(axis=0) for s in SIDES]),
+        [limits[n][0] for n in NAMES], [limits[n][1] for n in NAMES])
     gaps = [np.linalg.norm(g[2] - relaxed) for g in got[15:]]
     assert gaps[-1] < 0.2 * gaps[0] and all(b <= a for a, b in zip(gaps, gaps[1:]))
     count = len(harness.received(5))

@@ -32,6 +32,7 @@ keeps the timer for bodies that went quiet, logs (throttled) and publishes. A mo
 fails to load, or a bad parameter, ends the node at start-up with exit code 1.
 """
 
+from pathlib import Path
 import sys
 import time
 
@@ -82,7 +83,8 @@ PARAMETERS = {
     'drop_timeout': (3.0, 'a body not seen this long is dropped with its estimators, s'),
     'restart_jump': (1.0, 'a stamp this far back is a bridge restart (reset), else dropped, s'),
     'fallback_rate': (30.0, 'rate of the fallback frames of lost bodies, Hz'),
-    'urdf_path': ('', 'hand URDF whose joint limits clip the output (empty: no clipping)'),
+    'urdf_path': ('package://finger_synth/urdf/hands.urdf',
+                  'hand URDF whose joint limits clip the output (empty: no clipping)'),
     'record_bag': ('', 'rosbag2 directory to record the output into (empty: none)'),
     'warn_period': (2.0, 'repeated warnings of one kind are summarised this often, s'),
 }
@@ -100,6 +102,31 @@ _INFO_KINDS = {NoticeKind.NEW_BODY, NoticeKind.LOST, NoticeKind.DROPPED, NoticeK
 
 class StartupError(RuntimeError):
     """The node cannot start (model file, parameter); the message says why."""
+
+
+def resolve_package_uri(uri: str) -> str:
+    """
+    Turn ``package://finger_synth/<path>`` into a file path; other strings pass unchanged.
+
+    The installed share folder is used when the ament index knows the package, else the
+    source tree this module runs from (a checkout without ``colcon build``).
+    """
+    prefix = 'package://'
+    if not uri.startswith(prefix):
+        return uri
+    package, _, relative = uri[len(prefix):].partition('/')
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidate = Path(get_package_share_directory(package)) / relative
+        if candidate.exists():
+            return str(candidate)
+    except (ImportError, LookupError, OSError, ValueError):
+        pass
+    source = Path(__file__).resolve().parents[2]
+    if package == 'finger_synth' and (source / relative).exists():
+        return str(source / relative)
+    raise ValueError(f'{uri}: package {package!r} not found (neither installed nor a '
+                     'source checkout)')
 
 
 def stamp_to_ns(stamp) -> int:
@@ -175,7 +202,8 @@ class FingerSynthNode(Node):
 
     def _config(self, values) -> SynthesisConfig:
         try:
-            limits = read_joint_limits(values['urdf_path']) if values['urdf_path'] else {}
+            urdf = resolve_package_uri(values['urdf_path'])
+            limits = read_joint_limits(urdf) if urdf else {}
             shaper = ShaperConfig(fallback=values['fallback'],
                                   fallback_time_constant=values['fallback_time_constant'],
                                   smoothing_time_constant=values['smoothing_time_constant'],
