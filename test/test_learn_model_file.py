@@ -14,7 +14,9 @@
 
 """Model file: round trip, refusals with named fields, no unpickling, a bounded fuzz."""
 
+import io
 import json
+import zipfile
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
@@ -184,6 +186,22 @@ def test_object_arrays_are_refused_without_unpickling(saved, tmp_path):
         archive['right.means']
     assert UNPICKLED == [True, True]
     UNPICKLED.clear()
+
+
+def test_a_header_declaring_more_data_than_present_is_refused_before_allocating(saved,
+                                                                               tmp_path):
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {'descr': '<f8', 'fortran_order': False, 'shape': (2 ** 40, 2 ** 40)})
+    path = tmp_path / 'huge.npz'
+    with zipfile.ZipFile(saved) as source, zipfile.ZipFile(path, 'w') as target:
+        for name in source.namelist():
+            data = source.read(name)
+            if name == 'right.means.npy':
+                data = b'\x93NUMPY\x01\x00' + header.getvalue()[8:] + b'\0' * 64
+            target.writestr(name, data)
+    with pytest.raises(ModelFileError, match='right.means: header declares'):
+        load_model(path)
 
 
 def test_not_a_model_file_is_refused(tmp_path):
