@@ -188,8 +188,7 @@ def test_object_arrays_are_refused_without_unpickling(saved, tmp_path):
     UNPICKLED.clear()
 
 
-def test_a_header_declaring_more_data_than_present_is_refused_before_allocating(saved,
-                                                                               tmp_path):
+def test_an_oversized_header_is_refused_before_allocating(saved, tmp_path):
     header = io.BytesIO()
     np.lib.format.write_array_header_1_0(
         header, {'descr': '<f8', 'fortran_order': False, 'shape': (2 ** 40, 2 ** 40)})
