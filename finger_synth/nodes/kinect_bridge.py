@@ -236,8 +236,14 @@ class KinectBridge(Node):
         if v['max_bodies'] < 1:
             raise StartupError(f"parameter max_bodies must be >= 1, got {v['max_bodies']}")
 
+    @property
+    def dropped(self) -> int:
+        """Return how many inputs were dropped so far (source and node)."""
+        return self.source.throttle.dropped + self.throttle.dropped
+
     def _make_source(self, v):
-        warn = self.throttle.drop
+        # Sources throttle their own reports; they log straight to this node's logger.
+        warn = self.get_logger().warning
         kind = v['source']
         try:
             if kind == 'simulated':
@@ -252,11 +258,12 @@ class KinectBridge(Node):
                 return FileSource(v['file_path'], loop=v['loop'], speed=v['speed'])
             if kind == 'osc':
                 return OscSource(v['host'], v['port'] or OSC_PORT, max_bodies=v['max_bodies'],
-                                 warn=warn)
+                                 warn=warn, throttle_period=v['warn_period'])
             if kind == 'json_stream':
                 return JsonStreamSource(v['protocol'], v['host'], v['port'] or JSON_PORT,
-                                        warn=warn)
-            return AzureKinectSource(v['max_bodies'], v['azure_frame'], warn=warn)
+                                        warn=warn, throttle_period=v['warn_period'])
+            return AzureKinectSource(v['max_bodies'], v['azure_frame'], warn=warn,
+                                     throttle_period=v['warn_period'])
         except SourceError as error:
             raise StartupError(f"source '{kind}': {error}") from None
 
