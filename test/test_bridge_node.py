@@ -23,6 +23,7 @@ import json
 import socket
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from finger_synth.corpus.generator import generate_take, TakeSpec
 from finger_synth.motion.bvh import write_bvh
 from finger_synth.nodes.kinect_bridge import (KinectBridge, main, PARAMETERS, SensorClock,
@@ -31,17 +32,14 @@ from finger_synth.sensor.kinect import JOINT_INDEX, JOINTS, N_JOINTS, SensorFram
 from finger_synth.sensor.tf_layout import frame_from_transforms, tracking_from_key_values
 from finger_synth.sources.azure_kinect import K4ABT_JOINTS
 from finger_synth.sources.file_source import write_skeleton_stream
-
 import numpy as np
 import pytest
 from pythonosc.udp_client import SimpleUDPClient
-
-rclpy = pytest.importorskip('rclpy')
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from tf2_msgs.msg import TFMessage  # noqa: E402
-from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker, MarkerArray
 
 pytestmark = pytest.mark.ros
 
