@@ -39,6 +39,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 _AXES = ('X', 'Y', 'Z')
+# A MOTION line: the keyword alone on its line (any line-end convention).
+_MOTION_RE = re.compile(rb'(?:^|(?<=[\r\n]))[ \t]*MOTION[ \t]*(?=\r|\n|$)')
+_BREAK_RE = re.compile(rb'\r\n|\r|\n')
 # Deeper nesting than any body needs would only exhaust the parser's recursion.
 _MAX_DEPTH = 256
 _CHANNEL_RE = re.compile(r'^([XYZ])(position|rotation)$', re.IGNORECASE)
@@ -484,22 +487,56 @@ def _row_line(data, first_line, row):
     return None
 
 
-def _parse_frames(path, data, first_line, n_frames, n_channels):
-    """Parse the frame lines (one string) into an (F, C) array; diagnose on failure."""
+def _data_text(path, raw, data_start, first_line):
+    """Decode the frame lines (slow path: diagnostics only), every line end a newline."""
+    try:
+        text = raw[data_start:].decode('utf-8')
+    except UnicodeDecodeError as exc:
+        line = first_line + _count_breaks(raw[data_start:data_start + exc.start])
+        raise BVHError(path, line, 'not UTF-8 text') from None
+    return text.replace('\r\n', '\n').replace('\r', '\n')
+
+
+def _count_breaks(raw):
+    """Return the number of line breaks (CR LF, CR or LF) in ``raw`` bytes."""
+    return raw.count(b'\n') + raw.count(b'\r') - raw.count(b'\r\n')
+
+
+def _parse_frames(path, raw, data_start, first_line, n_frames, n_channels):
+    """Parse the frame lines of ``raw`` from byte ``data_start`` into an (F, C) array."""
     if n_channels == 0 or n_frames == 0:
-        if data.strip():
+        if raw[data_start:].strip():
+            data = _data_text(path, raw, data_start, first_line)
             _diagnose_rows(path, data.split('\n'), first_line, n_frames, n_channels)
         return np.zeros((n_frames, n_channels))
+    # numpy's C reader on a stream decoded in chunks: fast, and no copy of the whole text.
+    stream = io.BytesIO(raw)
+    stream.seek(data_start)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
-            values = np.loadtxt(io.StringIO(data), dtype=float, ndmin=2, comments=None)
+            values = np.loadtxt(io.TextIOWrapper(stream, encoding='utf-8', newline=None),
+                                dtype=float, ndmin=2, comments=None)
     except ValueError:
         values = None
     if (values is None or values.shape != (n_frames, n_channels)
             or not np.isfinite(values).all()):
+        data = _data_text(path, raw, data_start, first_line)
         _diagnose_rows(path, data.split('\n'), first_line, n_frames, n_channels)
     return values
+
+
+def _decode(path, raw, first_line):
+    """Decode header bytes to text with newline line ends; BVHError on bad UTF-8 or NUL."""
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise BVHError(path, first_line + _count_breaks(raw[:exc.start]),
+                       'not UTF-8 text') from None
+    if '\x00' in text:
+        line = first_line + _count_breaks(raw[:raw.index(b'\x00')])
+        raise BVHError(path, line, 'NUL byte in file')
+    return text.replace('\r\n', '\n').replace('\r', '\n')
 
 
 def read_bvh(path, scale=1.0):
@@ -533,33 +570,27 @@ def read_bvh(path, scale=1.0):
             raw = stream.read()
     except OSError as exc:
         raise BVHError(path, None, f'cannot read: {exc.strerror or exc}') from None
-    try:
-        text = raw.decode('utf-8')
-    except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b'\n') + 1
-        raise BVHError(path, line, 'not UTF-8 text') from None
-    if '\x00' in text:
-        raise BVHError(path, text[:text.index('\x00')].count('\n') + 1, 'NUL byte in file')
-    if '\r' in text:
-        text = text.replace('\r\n', '\n').replace('\r', '\n')
-    found = re.search(r'^[ \t]*MOTION[ \t]*$', text, re.MULTILINE)
+    found = _MOTION_RE.search(raw)
     if found is None:
-        raise BVHError(path, text.count('\n') + 1, 'no MOTION line')
-    motion_line = text.count('\n', 0, found.start()) + 1
-    skeleton = _parse_hierarchy(path, text[:found.start()].split('\n'), scale)
+        _decode(path, raw, 1)
+        raise BVHError(path, _count_breaks(raw) + 1, 'no MOTION line')
+    hierarchy = _decode(path, raw[:found.start()], 1).split('\n')
+    skeleton = _parse_hierarchy(path, hierarchy, scale)
 
     # The two header lines follow MOTION; the frame lines are everything after them.
-    pos, line_no, header = found.end(), motion_line, []
+    pos, line_no, header = found.end(), len(hierarchy), []
     while len(header) < 2:
-        if pos >= len(text):
+        brk = _BREAK_RE.search(raw, pos)
+        if brk is None:
             raise BVHError(path, line_no, 'MOTION block truncated: missing Frames / Frame Time')
-        end = text.find('\n', pos + 1)
-        end = len(text) if end < 0 else end
         line_no += 1
-        body = text[pos + 1:end]
+        nxt = _BREAK_RE.search(raw, brk.end())
+        pos = nxt.start() if nxt is not None else len(raw)
+        body = raw[brk.end():pos]
         if body.strip():
-            header.append((line_no, body))
-        pos = end
+            header.append((line_no, _decode(path, body, line_no)))
+    brk = _BREAK_RE.search(raw, pos)
+    data_start = brk.end() if brk is not None else len(raw)
     (frames_line, frames_text), (time_line, time_text) = header
     rest = _header_value(path, frames_line, frames_text, 'Frames')
     try:
@@ -576,14 +607,16 @@ def read_bvh(path, scale=1.0):
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise BVHError(path, time_line, f'Frame Time: {rest} must be positive and finite')
 
-    values = _parse_frames(path, text[pos + 1:], time_line + 1, n_frames, skeleton.n_channels)
+    values = _parse_frames(path, raw, data_start, time_line + 1, n_frames,
+                           skeleton.n_channels)
     pos_cols = [start + k for j, start in enumerate(skeleton.channel_starts())
                 for k, c in enumerate(skeleton.channels[j]) if c.endswith('position')]
     if scale != 1.0 and pos_cols:
         values[:, pos_cols] *= scale
         bad_rows = np.flatnonzero(~np.isfinite(values).all(axis=1))
         if bad_rows.size:
-            line = _row_line(text[pos + 1:], time_line + 1, int(bad_rows[0]))
+            data = _data_text(path, raw, data_start, time_line + 1)
+            line = _row_line(data, time_line + 1, int(bad_rows[0]))
             raise BVHError(path, line, f'position value overflows after scale {scale}')
     return Motion(skeleton, frame_time, values)
 
