@@ -210,10 +210,21 @@ def test_motion_checks_the_values_shape():
         Motion(skel, 0.01, np.zeros((4, 2)))
 
 
+def test_end_site_spelling_is_case_insensitive(tmp_path):
+    motion = read_bvh(write_text(tmp_path, MIXED.replace('End Site', 'END site'), 'case.bvh'))
+    assert sorted(motion.skeleton.end_sites) == [2, 3]
+
+
 def test_crlf_and_blank_lines_are_accepted(tmp_path):
-    text = MIXED.replace('\n', '\r\n') + '\r\n\r\n'
-    motion = read_bvh(write_text(tmp_path, text, 'crlf.bvh'))
-    assert motion.n_frames == 2
+    reference = read_bvh(write_text(tmp_path, MIXED, 'lf.bvh'))
+    for ending in ('\r\n', '\r'):
+        text = MIXED.replace('\n', ending) + ending * 2
+        motion = read_bvh(write_text(tmp_path, text, 'other.bvh'))
+        np.testing.assert_array_equal(motion.values, reference.values)
+    bad = MIXED.replace('0.5 11.0', '0.5 x').replace('\n', '\r\n')
+    with pytest.raises(BVHError) as caught:
+        read_bvh(write_text(tmp_path, bad, 'other.bvh'))
+    assert caught.value.line == FIRST_FRAME_LINE
 
 
 @pytest.mark.parametrize('edit, line, message', [

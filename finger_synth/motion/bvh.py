@@ -415,8 +415,12 @@ def _parse_hierarchy(path, lines, scale):
                 return
             if tok == 'JOINT':
                 joint(j, depth + 1)
-            elif tok == 'End':
-                toks.expect('Site')
+            elif tok.lower() == 'end':
+                # Some exporters write 'End site' or 'END SITE'.
+                site_line = toks.line()
+                site = toks.take("'Site'")
+                if site.lower() != 'site':
+                    raise BVHError(path, site_line, f"expected 'Site' after 'End', got {site!r}")
                 if j in end_sites:
                     raise BVHError(path, line, f'joint {name!r} has two End Sites')
                 toks.expect('{')
