@@ -130,6 +130,91 @@ def ground_truth(motion, mapping, rate=KINECT_RATE):
     return times, {side: finger_angles(resampled, mapping, side) for side in HANDS}
 
 
+def write_take_bag(out_dir, sensor, truth_times, truth, storage='mcap',
+                   sensor_frame=DEFAULT_SENSOR_FRAME, world_frame='world',
+                   mount_xyz=DEFAULT_MOUNT_XYZ, mount_rpy=(0.0, 0.0, 0.0),
+                   start_stamp_ns=DEFAULT_START_STAMP_NS, truth_topic=GROUND_TRUTH_TOPIC,
+                   marker_topic=MARKER_TOPIC, extra_joint_states=None, progress=None):
+    """
+    Write sensor frames and ground truth (and optionally other JointStates) to a new bag.
+
+    Parameters
+    ----------
+    out_dir
+        bag directory to create (must not exist).
+    sensor
+        SensorSkeleton (Kinect camera space), times in seconds from the take's start.
+    truth_times
+        (K,) seconds of the ground-truth frames.
+    truth
+        {'left': (K, 20), 'right': (K, 20)} radians.
+    storage
+        ``'mcap'`` or ``'sqlite3'``.
+    sensor_frame
+        parent frame of the skeleton frames.
+    world_frame
+        parent frame of the sensor mount on ``/tf_static``.
+    mount_xyz
+        (3,) metres, the sensor in ``world_frame`` (default: the bridge's).
+    mount_rpy
+        (3,) radians.
+    start_stamp_ns
+        stamp of time 0 (int, nanoseconds).
+    truth_topic
+        topic of the ground-truth JointState.
+    marker_topic
+        topic of the skeleton MarkerArray.
+    extra_joint_states
+        optional {topic: (times (M,) s, names (N,), positions (M, N) radians)}; rows with
+        a NaN are left out.
+    progress
+        optional callable(done, total) for progress reports.
+
+    Returns
+    -------
+    dict: messages written per topic.
+
+    """
+    names = joint_names('left') + joint_names('right')
+    start_stamp_ns = int(start_stamp_ns)
+
+    def stamp(t):
+        return start_stamp_ns + int(round(float(t) * 1e9))
+
+    events = sorted([(stamp(t), 1, i, None) for i, t in enumerate(sensor.times)]
+                    + [(stamp(t), 0, k, None) for k, t in enumerate(truth_times)])
+    for topic, (times, extra_names, values) in (extra_joint_states or {}).items():
+        values = np.asarray(values, dtype=float)
+        events += [(stamp(t), 2, m, topic) for m, t in enumerate(times)
+                   if np.isfinite(values[m]).all()]
+    events.sort(key=lambda e: e[:3])
+    with BagRecorder(out_dir, storage) as bag:
+        static = [mount_transform(world_frame, sensor_frame, mount_xyz, mount_rpy)]
+        static += hand_mount_transforms(sensor_frame, sensor.body_id)
+        bag.write_tf(start_stamp_ns, static, static=True)
+        for n, (stamp_ns, kind, index, topic) in enumerate(events):
+            if kind == 0:
+                positions = np.concatenate([truth['left'][index], truth['right'][index]])
+                bag.write_joint_state(truth_topic, stamp_ns, names, positions)
+            elif kind == 2:
+                _, extra_names, values = extra_joint_states[topic]
+                bag.write_joint_state(topic, stamp_ns, extra_names, values[index])
+            else:
+                frame = sensor.frame(index)
+                transforms = skeleton_transforms(frame, sensor_frame)
+                if transforms:
+                    bag.write_tf(stamp_ns, transforms)
+                    report = messages.diagnostic_array_message(
+                        stamp_ns, sensor_frame, [tracking_status(frame, len(transforms))])
+                    bag.write_message(TRACKING_TOPIC, messages.DIAGNOSTIC_ARRAY, report,
+                                      stamp_ns)
+                    bag.write_markers(marker_topic, stamp_ns,
+                                      skeleton_markers(stamp_ns, frame, sensor_frame))
+            if progress is not None:
+                progress(n + 1, len(events))
+        return dict(bag.counts)
+
+
 def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
                 noise=None, seed=0, camera=CameraPose(), sensor_frame=DEFAULT_SENSOR_FRAME,
                 world_frame='world', mount_xyz=DEFAULT_MOUNT_XYZ, mount_rpy=(0.0, 0.0, 0.0),
@@ -156,20 +241,8 @@ def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
         seed of the simulated sensor.
     camera
         CameraPose of the simulated sensor.
-    sensor_frame
-        parent frame of the skeleton frames.
-    world_frame
-        parent frame of the sensor mount on ``/tf_static``.
-    mount_xyz
-        (3,) metres, the sensor in ``world_frame`` (default: the bridge's).
-    mount_rpy
-        (3,) radians.
-    start_stamp_ns
-        stamp of the take's first frame (int, nanoseconds).
-    truth_topic
-        topic of the ground-truth JointState.
-    marker_topic
-        topic of the skeleton MarkerArray.
+    sensor_frame, world_frame, mount_xyz, mount_rpy, start_stamp_ns, truth_topic, marker_topic
+        as for :func:`write_take_bag`.
     progress
         report progress on stderr.
 
@@ -183,36 +256,14 @@ def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
     clean = project_to_sensor(resample(motion, KINECT_RATE), skeleton_mapping, camera)
     sensor = SimulatedSensor(SensorNoise() if noise is None else noise, seed).apply(clean)
     times, truth = ground_truth(motion, skeleton_mapping)
-    names = joint_names('left') + joint_names('right')
-    start_stamp_ns = int(start_stamp_ns)
+    name = Path(bvh_path).name
 
-    def stamp(t):
-        return start_stamp_ns + int(round(float(t) * 1e9))
+    def report(done, total):
+        if done % 300 == 1 or done == total:
+            print(f'[bag] {name}: {done}/{total} messages', file=sys.stderr, flush=True)
 
-    with BagRecorder(out_dir, storage) as bag:
-        static = [mount_transform(world_frame, sensor_frame, mount_xyz, mount_rpy)]
-        static += hand_mount_transforms(sensor_frame, sensor.body_id)
-        bag.write_tf(start_stamp_ns, static, static=True)
-        events = sorted([(stamp(t), 1, i) for i, t in enumerate(sensor.times)]
-                        + [(stamp(t), 0, k) for k, t in enumerate(times)])
-        for n, (stamp_ns, kind, index) in enumerate(events):
-            if kind == 0:
-                positions = np.concatenate([truth['left'][index], truth['right'][index]])
-                bag.write_joint_state(truth_topic, stamp_ns, names, positions)
-            else:
-                frame = sensor.frame(index)
-                transforms = skeleton_transforms(frame, sensor_frame)
-                if transforms:
-                    bag.write_tf(stamp_ns, transforms)
-                    report = messages.diagnostic_array_message(
-                        stamp_ns, sensor_frame, [tracking_status(frame, len(transforms))])
-                    bag.write_message(TRACKING_TOPIC, messages.DIAGNOSTIC_ARRAY, report,
-                                      stamp_ns)
-                    bag.write_markers(marker_topic, stamp_ns,
-                                      skeleton_markers(stamp_ns, frame, sensor_frame))
-            if progress and (n % 300 == 0 or n == len(events) - 1):
-                print(f'[bag] {Path(bvh_path).name}: {n + 1}/{len(events)} messages',
-                      file=sys.stderr, flush=True)
-        counts = dict(bag.counts)
-    return RecordedTake(Path(out_dir), counts, len(sensor), len(times), start_stamp_ns,
+    counts = write_take_bag(out_dir, sensor, times, truth, storage, sensor_frame, world_frame,
+                            mount_xyz, mount_rpy, start_stamp_ns, truth_topic, marker_topic,
+                            progress=report if progress else None)
+    return RecordedTake(Path(out_dir), counts, len(sensor), len(times), int(start_stamp_ns),
                         times, truth, sensor)

@@ -1,0 +1,215 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The held-out take as the bridge plays it, the same frames through the core, and alignment.
+
+- :func:`build_input` runs the take's noise-free sensor skeleton through the simulated
+  sensor (seeded) and writes it as a skeleton stream file for the bridge's ``file`` source,
+  after a short lead-in (the first frame held still) that lets every process of the graph
+  discover the others before the take starts.
+- :func:`offline_synthesis` feeds the very frames the bridge reads from that file, converted
+  by the bridge's TF layout, to :class:`finger_synth.synthesis.synthesizer.FingerSynthesizer`
+  (the synthesis node without ROS): it gives the phase and gesture of every frame and a
+  determinism check of the graph's output.
+- :func:`align_outputs` finds which stream frame each recorded JointState belongs to. The
+  bridge stamps frames with the file's times plus one constant offset (its sensor clock
+  anchor), so the pattern of stamp differences fixes the frame; a shift it leaves open
+  (no dropped frame in view) is settled by the offline output.
+"""
+
+import dataclasses
+from pathlib import Path
+
+from finger_synth.sensor.simulator import SensorNoise, SimulatedSensor
+from finger_synth.sensor.tf_layout import skeleton_transforms
+from finger_synth.sources.file_source import read_skeleton_stream, write_skeleton_stream
+from finger_synth.synthesis.gathering import StampedTransform
+from finger_synth.synthesis.synthesizer import FingerSynthesizer, SynthesisConfig
+import numpy as np
+
+RATE = 30.0
+LEAD_IN_S = 2.0
+STAMP_TOLERANCE_NS = 500_000  # the file keeps microseconds; the bridge rounds to ns
+
+
+@dataclasses.dataclass
+class HeldOutInput:
+    """
+    The stream the bridge plays: ``lead_in`` still frames, then the take's sensor frames.
+
+    ``stream_times`` (S,) seconds as read back from ``path``; ``frame_index`` (S,) the take's
+    30 Hz frame of each stream frame (-1 for the lead-in); ``n_frames`` the take's frames
+    (after cropping).
+    """
+
+    path: Path
+    stream_times: np.ndarray
+    frame_index: np.ndarray
+    lead_in: int
+    n_frames: int
+    frames: list = dataclasses.field(repr=False)
+
+    @property
+    def duration_s(self):
+        """Seconds from the first to the last stream frame."""
+        return float(self.stream_times[-1] - self.stream_times[0])
+
+
+def crop_take(take, max_seconds):
+    """Return ``take`` cut to its first ``max_seconds`` (None: unchanged)."""
+    if max_seconds is None:
+        return take
+    n = min(len(take), int(round(max_seconds * RATE)) + 1)
+    return dataclasses.replace(
+        take, skeleton=take.skeleton.subset(np.arange(n)),
+        fingers={side: f[:n] for side, f in take.fingers.items()}, labels=list(take.labels[:n]))
+
+
+def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
+    """
+    Write the take through the simulated sensor as a skeleton stream file.
+
+    Parameters
+    ----------
+    take
+        a :class:`finger_synth.learn.training.Take` (noise-free sensor skeleton at 30 Hz).
+    path
+        ``.jsonl`` file to write.
+    seed
+        simulated sensor seed.
+    noise
+        SensorNoise (None: the Kinect-like defaults).
+    lead_in_s
+        seconds of the first frame, held, before the take.
+
+    Returns
+    -------
+    HeldOutInput
+
+    """
+    sensor = SimulatedSensor(SensorNoise() if noise is None else noise, seed).apply(
+        take.skeleton)
+    times0 = np.asarray(take.skeleton.times, dtype=float)
+    lead_in = int(round(lead_in_s * RATE))
+    groups = []
+    first = dataclasses.replace(take.skeleton.frame(0))
+    for j in range(lead_in):
+        groups.append([dataclasses.replace(first, time=j / RATE)])
+    for i in range(len(sensor)):
+        frame = sensor.frame(i)
+        groups.append([dataclasses.replace(frame, time=lead_in / RATE + frame.time - times0[0])])
+    write_skeleton_stream(path, groups)
+    read_back = read_skeleton_stream(path)
+    stream_times = np.array([t for t, _ in read_back])
+    frame_index = np.full(len(read_back), -1, dtype=int)
+    frame_index[lead_in:] = np.round((np.asarray(sensor.times) - times0[0]) * RATE).astype(int)
+    return HeldOutInput(Path(path), stream_times, frame_index, lead_in, len(take),
+                        [frames[0] for _, frames in read_back])
+
+
+def stream_stamps_ns(stream_times, start_ns):
+    """Return (S,) int stamps: ``start_ns`` + stream time, rounded as the bridge rounds."""
+    return start_ns + np.round(np.asarray(stream_times) * 1e9).astype(np.int64)
+
+
+def offline_synthesis(model, held_out, start_ns=0, config=None):
+    """
+    Run the synthesis core on the stream frames, as the node would receive them.
+
+    Parameters
+    ----------
+    model
+        the FingerModel.
+    held_out
+        HeldOutInput.
+    start_ns
+        stamp of stream time 0 (int, nanoseconds).
+    config
+        SynthesisConfig (None: the node's defaults).
+
+    Returns
+    -------
+    list (S,) of BodyResult or None (no output for that frame).
+
+    """
+    synthesizer = FingerSynthesizer(model, config or SynthesisConfig())
+    wait_ns = int(synthesizer.config.incomplete_wait * 1e9) + 1
+    stamps = stream_stamps_ns(held_out.stream_times, start_ns)
+    by_stamp = {}
+    for frame, stamp in zip(held_out.frames, stamps):
+        transforms = [StampedTransform(int(stamp), parent, child, t, q)
+                      for parent, child, t, q in skeleton_transforms(frame)]
+        step = synthesizer.process(transforms, int(stamp))
+        results = step.results or synthesizer.tick(int(stamp) + wait_ns).results
+        for result in results:
+            if not result.lost:
+                by_stamp.setdefault(result.stamp_ns, result)
+    return [by_stamp.get(int(s)) for s in stamps]
+
+
+def _match(grid, stamps, tolerance):
+    """Return the index of ``stamps`` in sorted ``grid`` (-1 where none within tolerance)."""
+    position = np.clip(np.searchsorted(grid, stamps), 1, len(grid) - 1)
+    left, right = grid[position - 1], grid[position]
+    nearest = np.where(np.abs(stamps - left) <= np.abs(stamps - right), position - 1, position)
+    ok = np.abs(grid[nearest] - stamps) <= tolerance
+    return np.where(ok, nearest, -1)
+
+
+def align_outputs(stamps_ns, positions, held_out, offline=None):
+    """
+    Find the stream frame of every recorded output.
+
+    Parameters
+    ----------
+    stamps_ns
+        (R,) int header stamps of the recorded JointStates, in arrival order.
+    positions
+        (R, N) their positions (for the tie-break against ``offline``).
+    held_out
+        HeldOutInput.
+    offline
+        optional result of :func:`offline_synthesis` (with ``start_ns=0``).
+
+    Returns
+    -------
+    (index (R,) int stream frame or -1, offset_ns int: stamp of stream time 0)
+
+    """
+    stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+    grid = stream_stamps_ns(held_out.stream_times, 0)
+    if len(stamps_ns) == 0 or len(grid) < 2:
+        return np.full(len(stamps_ns), -1, dtype=int), 0
+    relative = stamps_ns - stamps_ns[0]
+    best, candidates = -1, []
+    for j0 in range(len(grid)):
+        matched = int((_match(grid, grid[j0] + relative, STAMP_TOLERANCE_NS) >= 0).sum())
+        if matched > best:
+            best, candidates = matched, [j0]
+        elif matched == best:
+            candidates.append(j0)
+    chosen = candidates[0]
+    if offline is not None and len(candidates) > 1:
+        positions = np.asarray(positions, dtype=float)
+
+        def distance(j0):
+            index = _match(grid, grid[j0] + relative, STAMP_TOLERANCE_NS)
+            errors = [np.nanmean(np.abs(positions[r] - offline[j].positions))
+                      for r, j in enumerate(index) if j >= 0 and offline[j] is not None]
+            return np.mean(errors) if errors else np.inf
+
+        chosen = min(candidates[:50], key=distance)
+    index = _match(grid, grid[chosen] + relative, STAMP_TOLERANCE_NS)
+    return index, int(stamps_ns[0] - grid[chosen])
