@@ -49,8 +49,8 @@ import sys
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from finger_synth.sensor.kinect import TrackingState
-from finger_synth.sensor.tf_layout import (skeleton_lines, skeleton_transforms,
-                                           tracking_key_values)
+from finger_synth.sensor.tf_layout import (hand_mount_transforms, skeleton_lines,
+                                           skeleton_transforms, tracking_key_values)
 from finger_synth.sources.azure_kinect import AzureKinectSource, DEPTH_FRAME
 from finger_synth.sources.base import SourceError, WarningThrottle
 from finger_synth.sources.file_source import FileSource
@@ -95,7 +95,7 @@ PARAMETERS = {
     'port': (0, f'osc/json_stream port (0: osc {OSC_PORT}, json_stream {JSON_PORT})'),
     'protocol': ('udp', "json_stream transport: 'udp' or 'tcp'"),
     'file_path': ('', 'file source: skeleton stream (.jsonl)'),
-    'bvh_path': ('', "simulated source: BVH take ('': the synthetic corpus take rep01)"),
+    'bvh_path': ('corpus:rep01', 'simulated source: BVH file, or corpus:<take> (made in memory)'),
     'bvh_scale': (1.0, 'simulated source: BVH unit scale (0.01 for centimetres)'),
     'mapping': ('', "simulated source: skeleton mapping preset or YAML ('': detect)"),
     'sim_rate': (30.0, 'simulated source: sensor rate, Hz'),
@@ -275,15 +275,9 @@ class KinectBridge(Node):
             rotation = Rotation.from_euler('xyz', v['mount_rpy']).as_quat()
             transforms.append(transform_msg(v['mount_parent_frame'], self.sensor_frame,
                                             v['mount_xyz'], rotation, stamp))
-        identity = (0.0, 0.0, 0.0, 1.0)
         for body_id in v['hand_body_ids']:
-            hand = f'body_{int(body_id)}/'
-            transforms.append(transform_msg(self.sensor_frame, hand + 'hands_root',
-                                            (0, 0, 0), identity, stamp))
-            for side, short in (('left', 'lh'), ('right', 'rh')):
-                transforms.append(transform_msg(f'{self.prefix}wrist_{side}_{int(body_id)}',
-                                                f'{hand}{short}_mount', (0, 0, 0), identity,
-                                                stamp))
+            transforms.extend(transform_msg(*t, stamp) for t in hand_mount_transforms(
+                self.sensor_frame, body_id, self.prefix))
         if transforms:
             self._tf_static.publish(TFMessage(transforms=transforms))
 

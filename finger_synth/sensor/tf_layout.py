@@ -261,3 +261,20 @@ def skeleton_lines(frame: SensorFrame) -> tuple[np.ndarray, np.ndarray, np.ndarr
              if PARENT[j] >= 0 and keep[j] and keep[PARENT[j]]]
     bones = np.array(bones).reshape(-1, 2, 3)
     return bones, points[keep], np.asarray(frame.tracking)[keep]
+
+
+def hand_mount_transforms(sensor_frame: str, body_id: int, prefix: str = '') -> list[Transform]:
+    """
+    Return the static attachment of the hand URDF (urdf/hands.urdf) to one body's wrists.
+
+    ``<sensor_frame> -> body_<id>/hands_root`` and ``<prefix>wrist_<side>_<id> ->
+    body_<id>/<lh|rh>_mount``, all identity: robot_state_publisher, run with
+    ``frame_prefix`` ``body_<id>/``, then hangs the finger links off the performer's wrists.
+    """
+    hand = f'body_{int(body_id)}/'
+    zero = np.zeros(3)
+    transforms = [(sensor_frame, hand + 'hands_root', zero, IDENTITY.copy())]
+    for side, short in (('left', 'lh'), ('right', 'rh')):
+        transforms.append((f'{prefix}wrist_{side}_{int(body_id)}', f'{hand}{short}_mount',
+                           zero.copy(), IDENTITY.copy()))
+    return transforms

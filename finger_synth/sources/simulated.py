@@ -61,12 +61,28 @@ def simulated_groups(skeletons: list[SensorSkeleton], rate: float
     return [(k / rate, slots[k]) for k in sorted(slots)]
 
 
-def default_take():
-    """Return take ``rep01`` of the default synthetic corpus (seed 0, 120 fps), in memory."""
-    # Imported here: the corpus generator is only needed when no take is given.
-    from finger_synth.corpus.generator import generate_take, TakeSpec
+CORPUS_PREFIX = 'corpus:'
+DEFAULT_TAKE = CORPUS_PREFIX + 'rep01'
 
-    motion, _, _ = generate_take(TakeSpec('rep01', 'protocol', 0), seed=0)
+
+def corpus_take(name: str = 'rep01'):
+    """
+    Return one take of the default synthetic corpus (seed 0, 120 fps), made in memory.
+
+    Raises
+    ------
+    SourceError
+        ``name`` is not a take of the default corpus (``rep01``.. ``rep08``, ``free01``..).
+
+    """
+    # Imported here: the corpus generator is only needed when no BVH file is given.
+    from finger_synth.corpus.generator import default_takes, generate_take
+
+    specs = {spec.name: spec for spec in default_takes()}
+    if name not in specs:
+        raise SourceError(f'{CORPUS_PREFIX}{name}: no such take in the default corpus '
+                          f'({", ".join(specs)})')
+    motion, _, _ = generate_take(specs[name], seed=0)
     return motion
 
 
@@ -78,7 +94,8 @@ class SimulatedSource(SkeletonSource):
     ----------
     bvh_path
         The take (any rate; Vicon or Mixamo naming, or a mapping YAML via ``mapping``);
-        None or '' plays take ``rep01`` of the synthetic corpus (seed 0), made in memory.
+        ``'corpus:<take>'`` plays that take of the default synthetic corpus (seed 0), made in
+        memory; None or '' means ``'corpus:rep01'``.
     mapping
         Mapping spec for :func:`~finger_synth.motion.mapping.resolve_mapping` (None detects).
     scale
@@ -108,7 +125,10 @@ class SimulatedSource(SkeletonSource):
             raise SourceError(f'bodies must be in [1, {MAX_BODIES}], got {bodies}')
         if not rate > 0:
             raise SourceError(f'rate must be > 0 Hz, got {rate}')
-        self.bvh_path = Path(bvh_path) if bvh_path else None
+        bvh_path = str(bvh_path) if bvh_path else DEFAULT_TAKE
+        self.corpus_name = (bvh_path[len(CORPUS_PREFIX):] if bvh_path.startswith(CORPUS_PREFIX)
+                            else None)
+        self.bvh_path = None if self.corpus_name else Path(bvh_path)
         self.mapping = mapping
         self.scale = float(scale)
         self.rate = float(rate)
@@ -123,8 +143,8 @@ class SimulatedSource(SkeletonSource):
 
     def start(self) -> None:
         """Read, project and degrade the take (SourceError naming the file on failure)."""
-        if self.bvh_path is None:
-            motion = default_take()
+        if self.corpus_name is not None:
+            motion = corpus_take(self.corpus_name)
             mapping = resolve_mapping('vicon', motion.skeleton)
         else:
             try:
