@@ -305,12 +305,15 @@ def quaternions_to_euler(quats, order):
     """
     quats = np.asarray(quats, dtype=float)
     flat = quats.reshape(-1, 4)
+    if flat.shape[0] == 0:
+        return np.zeros(quats.shape[:-1] + (3,))
     with warnings.catch_warnings():
         # Gimbal lock is not an error here: the angles still reproduce the rotation.
         warnings.simplefilter('ignore', UserWarning)
         eulers = Rotation.from_quat(flat).as_euler(order.upper(), degrees=True)
     eulers = eulers.reshape(quats.shape[:-1] + (3,))
-    return np.unwrap(eulers, period=360.0, axis=0)
+    # Adding 0.0 turns -0.0 into 0.0, which reads better in a written file.
+    return np.unwrap(eulers, period=360.0, axis=0) + 0.0
 
 
 class _Tokens:
