@@ -126,6 +126,18 @@ def graph_children(args) -> list:
     return children
 
 
+def child_environment() -> dict:
+    """Return this process's environment, with this finger_synth importable by the children."""
+    env = dict(os.environ)
+    # Children run with `python -m`; from a source checkout that is not installed, the
+    # package's parent folder must be on their path whatever their working directory.
+    package_parent = str(Path(__file__).resolve().parents[2])
+    paths = [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]
+    if package_parent not in paths:
+        env['PYTHONPATH'] = os.pathsep.join([package_parent] + paths)
+    return env
+
+
 class Graph:
     """Start, watch and stop the children; forward their output to ``stream``."""
 
@@ -139,9 +151,10 @@ class Graph:
 
     def start(self):
         """Start every child, consumers first so that they hear the first messages."""
+        env = child_environment()
         for child in reversed(self.children):
             process = subprocess.Popen(child.command(), stdout=subprocess.PIPE,
-                                       stderr=subprocess.STDOUT, env=dict(os.environ),
+                                       stderr=subprocess.STDOUT, env=env,
                                        start_new_session=True)
             self.processes[child.name] = process
             thread = threading.Thread(target=self._forward, args=(child.name, process),

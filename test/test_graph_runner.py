@@ -1,0 +1,163 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+finger_synth_graph and joint_state_recorder: parameter files, a whole graph run, a child dying.
+
+The run uses separate processes over DDS: the bridge (simulated source), the synthesis node
+with a synthetic-chain model, and the recorder writing JSON lines and a rosbag2.
+"""
+
+import io
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from finger_synth.bags.reader import read_bag
+from finger_synth.learn.features import HandFeatureSpec
+from finger_synth.learn.hhmm import make_synthetic_hhmm
+from finger_synth.learn.model import FingerModel
+from finger_synth.learn.model_file import save_model
+from finger_synth.motion.finger_angles import joint_names
+from finger_synth.nodes.graph_runner import (build_parser, check_override, graph_children,
+                                             params_files_for, run_graph)
+from finger_synth.synthesis.recording import (JointStateLog, JointStateRecord,
+                                              read_joint_state_log, RecordingError)
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SIDES = ('left', 'right')
+
+
+@pytest.fixture(scope='module')
+def model_file(tmp_path_factory):
+    spec = HandFeatureSpec()
+    model = FingerModel(
+        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
+               for seed, side in enumerate(SIDES)},
+        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
+    path = tmp_path_factory.mktemp('graph_model') / 'synthetic.npz'
+    save_model(model, path)
+    return path
+
+
+def test_params_files_are_picked_by_node_section(tmp_path):
+    (tmp_path / 'a.yaml').write_text('finger_synth_node:\n  ros__parameters:\n    hands: left\n')
+    (tmp_path / 'b.yaml').write_text('/**:\n  ros__parameters:\n    use_sim_time: true\n')
+    (tmp_path / 'c.yaml').write_text('kinect_bridge:\n  ros__parameters:\n    sim_rate: 30.0\n')
+    (tmp_path / 'notes.txt').write_text('finger_synth_node:')
+    assert [p.name for p in params_files_for('finger_synth_node', tmp_path)] == ['a.yaml',
+                                                                                 'b.yaml']
+    assert [p.name for p in params_files_for('kinect_bridge', tmp_path)] == ['b.yaml', 'c.yaml']
+    (tmp_path / 'd.yaml').write_text('x: [1, 2\n')
+    with pytest.raises(ValueError, match='d.yaml: not valid YAML'):
+        params_files_for('kinect_bridge', tmp_path)
+
+
+def test_the_repository_config_configures_the_synthesis_node():
+    files = params_files_for('finger_synth_node', REPO / 'config')
+    assert REPO / 'config' / 'finger_synth.yaml' in files
+
+
+def test_command_line_builds_the_children(tmp_path):
+    args = build_parser().parse_args(['--model', 'm.npz', '--record', str(tmp_path / 'o.jsonl'),
+                                      '--synth-param', 'hands:=right', '--bridge-param',
+                                      'sim_bodies:=2', '--config-dir', str(REPO / 'config')])
+    children = {c.name: c for c in graph_children(args)}
+    assert list(children) == ['bridge', 'synthesis', 'recorder']
+    synth = children['synthesis'].command()
+    assert synth[1:3] == ['-m', 'finger_synth.nodes.finger_synth_node']
+    assert ['-p', 'model_path:=m.npz'] == synth[synth.index('model_path:=m.npz') - 1:][:2]
+    assert 'hands:=right' in synth and str(REPO / 'config' / 'finger_synth.yaml') in synth
+    assert 'sim_bodies:=2' in children['bridge'].command()
+    assert 'source:=simulated' in children['bridge'].command()
+    with pytest.raises(Exception):
+        check_override('hands=right')
+
+
+def test_joint_state_log_round_trip_and_errors(tmp_path):
+    rng = np.random.default_rng(0)
+    names = joint_names('left')
+    records = [JointStateRecord(10**18 + k, 10**18 + k + 5, 'spine_base_1', names,
+                                rng.normal(size=20)) for k in range(3)]
+    records[1].position[4] = np.nan
+    with JointStateLog(tmp_path / 'log' / 'a.jsonl') as log:
+        for record in records:
+            log.write(record)
+    back = read_joint_state_log(tmp_path / 'log' / 'a.jsonl')
+    assert [r.stamp_ns for r in back] == [r.stamp_ns for r in records]
+    np.testing.assert_array_equal(back[1].position, records[1].position)
+    assert back[0].name == names and back[0].velocity.size == 0
+    (tmp_path / 'bad.jsonl').write_text((tmp_path / 'log' / 'a.jsonl').read_text()
+                                        + '{"stamp_ns": 1, "receive_ns": 2, "name": ["a"], '
+                                        '"position": [1, 2]}\n')
+    with pytest.raises(RecordingError, match='bad.jsonl:4: 2 positions for 1 names'):
+        read_joint_state_log(tmp_path / 'bad.jsonl')
+    (tmp_path / 'torn.jsonl').write_text('{"stamp_ns": 1, "rec')
+    with pytest.raises(RecordingError, match='torn.jsonl:1'):
+        read_joint_state_log(tmp_path / 'torn.jsonl')
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_graph_runs_records_and_stops_cleanly_on_sigint(model_file, tmp_path):
+    record = tmp_path / 'joint_states.jsonl'
+    bag = tmp_path / 'bag'
+    args = [sys.executable, '-m', 'finger_synth.nodes.graph_runner', '--model', str(model_file),
+            '--record', str(record), '--recorder-param', f'record_bag:={bag}',
+            '--synth-param', 'lost_timeout:=0.5']
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               env=dict(os.environ), cwd=REPO)
+    try:
+        deadline = time.monotonic() + 40.0
+        while time.monotonic() < deadline and process.poll() is None:
+            if record.exists() and len(record.read_text().splitlines()) >= 90:
+                break
+            time.sleep(0.2)
+        assert process.poll() is None, 'the graph ended by itself'
+        process.send_signal(signal.SIGINT)
+        output, _ = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    text = output.decode()
+    assert process.returncode == 0, text
+    assert '[synthesis]' in text and '[bridge]' in text and '[recorder]' in text
+    records = read_joint_state_log(record)
+    assert len(records) >= 90
+    assert records[0].name == joint_names('left') + joint_names('right')
+    assert all(r.frame_id == 'spine_base_1' for r in records)
+    stamps = np.array([r.stamp_ns for r in records[:90]]) * 1e-9
+    assert 1 / np.median(np.diff(stamps)) == pytest.approx(30.0, rel=0.05)
+    stored = [m for m in read_bag(bag) if m.topic == '/finger_joint_states']
+    assert len(stored) == len(records)
+
+
+@pytest.mark.ros
+def test_the_runner_fails_when_a_child_dies(tmp_path):
+    stream = io.StringIO()
+    args = build_parser().parse_args(['--no-bridge', '--model', str(tmp_path / 'missing.npz'),
+                                      '--config-dir', str(REPO / 'config')])
+    started = time.monotonic()
+    assert run_graph(graph_children(args), duration=30.0, stream=stream) == 1
+    assert time.monotonic() - started < 25.0
+    text = stream.getvalue()
+    assert 'synthesis exited early with code 1' in text
+    assert 'missing.npz' in text
