@@ -263,12 +263,11 @@ def finger_local_rotations(skeleton, mapping, side, angles):
     out = {}
     for k, (j, basis, sign) in enumerate(frames):
         finger, joint = divmod(k, 3)
-        euler = np.zeros((angles.shape[0], 3))
+        # B Rx(u) Ry(f) B^T is the rotation by u about b1 followed by f about b2.
+        flexion = Rotation.from_rotvec(np.outer(angles[:, 4 * finger + joint + 1], basis[:, 1]))
         if joint == 0:
-            euler[:, 0] = sign * angles[:, 4 * finger]
-            euler[:, 1] = angles[:, 4 * finger + 1]
+            abduction = sign * angles[:, 4 * finger]
+            out[j] = (Rotation.from_rotvec(np.outer(abduction, basis[:, 0])) * flexion).as_quat()
         else:
-            euler[:, 1] = angles[:, 4 * finger + joint + 1]
-        in_basis = Rotation.from_euler('XYZ', euler).as_matrix()
-        out[j] = Rotation.from_matrix(basis @ in_basis @ basis.T).as_quat()
+            out[j] = flexion.as_quat()
     return out
