@@ -22,8 +22,8 @@ HHMM the normalised posterior of the sub-models whose states make the output (th
 likeliest phase for equation 9, all for the mixture), each sub-model voting for its class
 label; for the k-NN baseline 1 for the neighbours' majority class; for the segment
 search 1 for the matched segment. Weight on unlabelled sources abstains, and so does a
-frame with held output (lost input). A gesture on which every frame abstains is *unassigned* and counts as wrong.
-Ties go to the class named first in ``classes``, so the rule is deterministic.
+frame with held output (lost input). A gesture on which every frame abstains is
+*unassigned* and counts as wrong. Ties go to the class named first in ``classes``, so the rule is deterministic.
 """
 
 from dataclasses import dataclass

@@ -1,0 +1,108 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``evaluate``: cross-validated estimation rate, finger error and smoothness, with baselines."""
+
+import json
+import os
+from pathlib import Path
+import sys
+
+HELP = 'leave-one-take-out evaluation against the paper variant and baselines (REPORT.json)'
+
+
+def add_arguments(parser):
+    """Add the evaluate options to ``parser``."""
+    parser.add_argument('data_dirs', nargs='+', metavar='DATA_DIR',
+                        help='directories of BVH takes with labels.csv')
+    parser.add_argument('--protocol', default='loo',
+                        help="'loo' (leave one take out, default) or 'kfold:K'")
+    parser.add_argument('--report', metavar='REPORT.json', required=True,
+                        help='write the figures here')
+    parser.add_argument('--plots', metavar='DIR', help='write the PNG figures here')
+    parser.add_argument('--skeleton', metavar='PRESET|YAML',
+                        help='joint mapping of the takes (default: detect a preset)')
+    parser.add_argument('--hands', choices=('left', 'right', 'both'), default='both')
+    parser.add_argument('--sensor-seed', type=int, default=0,
+                        help='base seed of the simulated sensor (take i uses seed + i)')
+    parser.add_argument('--tune', choices=('none', 'inner'), default='inner',
+                        help="'inner': choose our settings per fold by inner cross-validation "
+                             "on the training takes (default); 'none': use the defaults")
+    parser.add_argument('--inner-folds', type=int, default=3)
+    parser.add_argument('--no-baselines', action='store_true',
+                        help='skip mean pose, nearest neighbour and segment search')
+    parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
+
+
+def _folds(protocol_name, n_takes):
+    from finger_synth.evaluation import protocol
+    if protocol_name == 'loo':
+        return protocol.leave_one_out(n_takes)
+    if protocol_name.startswith('kfold:'):
+        try:
+            k = int(protocol_name.split(':', 1)[1])
+        except ValueError:
+            k = 0
+        if k >= 2:
+            return protocol.k_folds(n_takes, k)
+    raise ValueError("--protocol: expected 'loo' or 'kfold:K' with K >= 2, got %r"
+                     % protocol_name)
+
+
+def run(args):
+    """Load the takes, cross-validate every method, write REPORT.json (and plots)."""
+    for name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+        os.environ.setdefault(name, '1')
+    from finger_synth.evaluation import protocol
+    from finger_synth.evaluation import report as report_module
+    from finger_synth.evaluation import tuning
+    from finger_synth.learn.training import load_takes
+
+    progress = not args.quiet
+    try:
+        takes = load_takes(args.data_dirs, args.skeleton, progress=progress)
+        folds = _folds(args.protocol, len(takes))
+    except ValueError as error:
+        print('evaluate: %s' % error, file=sys.stderr)
+        return 2
+    if len(takes) < 2:
+        print('evaluate: need at least 2 takes, got %d' % len(takes), file=sys.stderr)
+        return 2
+    tuner = None
+    if args.tune == 'inner':
+        tuner = tuning.default_tuner(
+            inner_folds=args.inner_folds, sensor_seed=args.sensor_seed + 1000,
+            progress=(lambda line: print('evaluate: ' + line, file=sys.stderr, flush=True))
+            if progress else None)
+    methods = protocol.default_methods(protocol.OURS_TRAINING, protocol.OURS_ESTIMATOR,
+                                       tuner, baselines_too=not args.no_baselines)
+    outputs = {} if args.plots else None
+    result = protocol.evaluate(takes, methods, folds, hands=args.hands,
+                               sensor_seed=args.sensor_seed, progress=progress,
+                               keep_outputs=outputs)
+    result['protocol'] = args.protocol
+    result['data'] = [str(Path(d)) for d in args.data_dirs]
+    result['tune'] = args.tune
+    with open(args.report, 'w') as stream:
+        json.dump(result, stream, indent=1)
+        stream.write('\n')
+    print(report_module.format_rate_table(result))
+    print()
+    print(report_module.format_confusion(result))
+    if args.plots:
+        written = report_module.write_plots(result, takes, outputs, args.plots)
+        if progress:
+            for path in written:
+                print('evaluate: wrote %s' % path, file=sys.stderr)
+    return 0

@@ -1,0 +1,398 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Cross-validated evaluation: hold out takes, train on the rest, stream the held-out take.
+
+Each fold trains every method on the training takes only, then records each held-out take
+with the simulated sensor (:class:`~finger_synth.sensor.simulator.SimulatedSensor`, seeded
+per take so every method sees the same noisy frames, dropped frames and lost joints) and
+feeds it frame by frame, through the streaming hand features
+(:class:`~finger_synth.learn.features.HandFeatureStream`), to the online methods; the offline
+segment search alone sees the whole held-out take. Ground truth is the take's captured finger
+angles on the frames the sensor delivered. Scoring is
+:mod:`finger_synth.evaluation.scoring`.
+
+Methods (:func:`default_methods`): ``finger_synth`` (our settings, possibly chosen per fold
+by :mod:`finger_synth.evaluation.tuning` on inner folds of the training takes), ``paper``
+(the paper's variant as written: one finger output per cluster from the representative,
+full-covariance states, a = 0.5, equation 9 within the likeliest phase, no smoothing),
+``mean_pose``, ``nearest_neighbour`` and ``segment_search`` (see
+:mod:`finger_synth.evaluation.baselines`).
+"""
+
+import copy
+import json
+import sys
+import time
+
+from finger_synth.evaluation import baselines
+from finger_synth.evaluation import scoring
+from finger_synth.learn.features import estimate_rest
+from finger_synth.learn.features import hand_features
+from finger_synth.learn.features import HandFeatureSpec
+from finger_synth.learn.features import HandFeatureStream
+from finger_synth.learn.features import wrist_speed
+from finger_synth.learn.features import wrist_trajectory
+from finger_synth.learn.segmentation import segment
+from finger_synth.learn.training import train_takes
+from finger_synth.learn.training import TrainingParams
+from finger_synth.sensor.simulator import SensorNoise
+from finger_synth.sensor.simulator import SimulatedSensor
+import numpy as np
+
+SIDES = {'left': ('left',), 'right': ('right',), 'both': ('left', 'right')}
+
+# The paper's variant, as written: representative's fingers only, full covariance, a = 0.5,
+# exit 0.5, equation 9 over the likeliest phase, no smoothing.
+PAPER_TRAINING = {'member_fingers': 'representative',
+                  'hhmm': {'covariance_type': 'full', 'self_transition': 0.5}}
+PAPER_ESTIMATOR = {'output': 'likeliest', 'smoothing': 0.0}
+# Our settings when no tuning runs (``--tune none``) and the tuner's starting point.
+OURS_TRAINING = {}
+OURS_ESTIMATOR = {}
+
+
+class HeldOutTake:
+    """
+    A take as the simulated sensor delivers it, with what scoring needs.
+
+    :ivar take: the :class:`~finger_synth.learn.training.Take` (ground truth).
+    :ivar sensor: the degraded SensorSkeleton (T' <= T frames).
+    :ivar frame_index: (T',) int, the take's frame number of each delivered frame.
+    :ivar gestures: list of :class:`~finger_synth.evaluation.scoring.Gesture`.
+    """
+
+    def __init__(self, take, seed, noise=None):
+        """Record ``take`` with the simulated sensor seeded by ``seed``."""
+        self.take = take
+        sensor = SimulatedSensor(SensorNoise() if noise is None else noise, seed)
+        self.sensor = sensor.apply(take.skeleton)
+        times = np.asarray(take.skeleton.times)
+        self.frame_index = np.searchsorted(times, self.sensor.times)
+        self.gestures = scoring.gestures_from_frame_labels(take.name, take.labels)
+
+    def truth(self, side):
+        """Return the captured fingers (T', 20) radians on the delivered frames."""
+        return self.take.fingers[side][self.frame_index]
+
+
+def _spec_for(takes, params):
+    """Return the HandFeatureSpec training would build (rests: the takes' mean)."""
+    base = params.feature_spec()
+    rests = dict(base.rest_wrist)
+    for side in ('left', 'right'):
+        found = []
+        for take in takes:
+            wrist = wrist_trajectory(take.skeleton, side, base)
+            found.append(estimate_rest(wrist, wrist_speed(wrist, take.skeleton.times)))
+        rests[side] = [float(x) for x in np.mean(found, axis=0)]
+    return params.feature_spec(rests)
+
+
+def stream_features(sensor, side, spec):
+    """Return (T', H) hand features computed frame by frame by the streaming function."""
+    stream = HandFeatureStream(side, spec)
+    return np.array([stream.update(sensor.frame(i)) for i in range(len(sensor))])
+
+
+def output_class_weights(estimator, outputs, classes):
+    """
+    Return (T, C) output weight per frame and class for an HHMM estimator's outputs.
+
+    The weight of a frame is the normalised posterior of the sub-models whose states make
+    its output (the likeliest phase's for ``output='likeliest'``, the likeliest sub-model for
+    ``'submodel'``, all for ``'mixture'``), summed per class label; held frames get zeros.
+    """
+    hhmm = estimator.hhmm
+    column = {name: i for i, name in enumerate(classes)}
+    label_column = np.array([column.get(str(label), -1) for label in hhmm.submodel_label_])
+    labelled = label_column >= 0
+    weights = np.zeros((len(outputs), len(classes)))
+    for t, out in enumerate(outputs):
+        if not out.valid:
+            continue
+        mass = np.asarray(out.submodel_posterior, dtype=float).copy()
+        if estimator.output == 'likeliest':
+            mass[hhmm.submodel_phase_ != out.phase] = 0.0
+        elif estimator.output == 'submodel':
+            mass[:] = 0.0
+            mass[out.submodel] = 1.0
+        total = mass.sum()
+        if total <= 0:
+            continue
+        np.add.at(weights[t], label_column[labelled], mass[labelled] / total)
+    return weights
+
+
+class HHMMMethod:
+    """
+    The hierarchical HMM with given training and estimator settings.
+
+    :param name: the report's name for it.
+    :param training: TrainingParams overrides (dict; ``hhmm`` merged key by key).
+    :param estimator: FingerEstimator keyword arguments.
+    :param tuner: optional callable ``(train_takes, hands) -> (training, estimator, info)``
+        run per fold on the training takes only (inner cross-validation).
+    """
+
+    with_classes = True
+
+    def __init__(self, name, training=None, estimator=None, tuner=None):
+        """Store the settings."""
+        self.name = name
+        self.training = training or {}
+        self.estimator = estimator or {}
+        self.tuner = tuner
+        self.fold_settings = []
+
+    def fit(self, takes, hands, cache):
+        """Train (or reuse from ``cache`` a model trained with the same settings)."""
+        training, estimator, info = self.training, self.estimator, None
+        if self.tuner is not None:
+            training, estimator, info = self.tuner(takes, hands)
+        self.current_estimator = estimator
+        self.model = cached_model(takes, hands, training, cache)
+        self.fold_settings.append({'training': training, 'estimator': estimator,
+                                   'tuning': info})
+        return self
+
+    def predict(self, held, side, classes, features):
+        """Return fingers (T', 20) and class weights (T', C) for one held-out hand."""
+        estimator = self.model.estimator(side, **self.current_estimator)
+        outputs = [estimator.filter(h) for h in features(self.model.feature_spec, side)]
+        fingers = np.array([out.fingers for out in outputs])
+        return fingers, output_class_weights(estimator, outputs, classes)
+
+
+def merged_params(training):
+    """Return TrainingParams from overrides (``hhmm`` merged over the defaults)."""
+    training = copy.deepcopy(training or {})
+    return TrainingParams.from_dict(training)
+
+
+def cached_model(takes, hands, training, cache):
+    """Train a FingerModel on ``takes`` once per (take set, hands, settings)."""
+    take_key = (tuple(t.name for t in takes), hands)
+    if cache.get('_takes') != take_key:
+        cache.clear()  # a new fold: keep memory to one fold's models
+        cache['_takes'] = take_key
+    key = json.dumps(training, sort_keys=True)
+    if key not in cache:
+        cache[key] = train_takes(takes, hands, merged_params(training), progress=False)
+    return cache[key]
+
+
+class MeanPoseMethod:
+    """Mean training finger pose (no class)."""
+
+    name = 'mean_pose'
+    with_classes = False
+
+    def fit(self, takes, hands, cache):
+        """Average the training fingers per hand."""
+        self.models = {side: baselines.MeanPoseBaseline().fit(
+            np.concatenate([t.fingers[side] for t in takes])) for side in SIDES[hands]}
+        return self
+
+    def predict(self, held, side, classes, features):
+        """Return the mean pose on every delivered frame and zero class weights."""
+        fingers, _ = self.models[side].predict(len(held.frame_index))
+        return fingers, np.zeros((len(fingers), len(classes)))
+
+
+class NearestNeighbourMethod:
+    """Per-frame k-NN on h_t (streaming features, as the HHMM sees them)."""
+
+    name = 'nearest_neighbour'
+    with_classes = True
+
+    def __init__(self, n_neighbors=5):
+        """Store k."""
+        self.n_neighbors = n_neighbors
+
+    def fit(self, takes, hands, cache):
+        """Fit one k-NN per hand on the training takes' noise-free features."""
+        self.spec = _spec_for(takes, TrainingParams())
+        self.models = {}
+        for side in SIDES[hands]:
+            hand = np.concatenate([hand_features(t.skeleton, side, self.spec) for t in takes])
+            fingers = np.concatenate([t.fingers[side] for t in takes])
+            labels = np.concatenate([np.asarray(t.labels, dtype=object) for t in takes])
+            self.models[side] = baselines.NearestNeighbourBaseline(self.n_neighbors).fit(
+                hand, fingers, labels)
+        return self
+
+    def predict(self, held, side, classes, features):
+        """Return k-NN fingers and the neighbours' majority class per frame."""
+        fingers, labels = self.models[side].predict(features(self.spec.to_dict(), side))
+        return fingers, scoring.label_weights(labels, classes)
+
+
+def _take_segments(skeleton, side, params, spec, rest=None):
+    """Segments (start, end) of one hand of a take, cut as training cuts them."""
+    wrist = wrist_trajectory(skeleton, side, spec)
+    speed = wrist_speed(wrist, skeleton.times)
+    rest = estimate_rest(wrist, speed) if rest is None else rest
+    distance = np.linalg.norm(wrist - rest, axis=1)
+    return [(s.start, s.end) for s in segment(distance, speed, params.static_threshold,
+                                              params.min_length, params.d_prominence,
+                                              params.v_prominence)]
+
+
+class SegmentSearchMethod:
+    """Offline segment search by wrist DTW distance (Joerg et al. 2012 style)."""
+
+    name = 'segment_search'
+    with_classes = True
+
+    def __init__(self, n_candidates=5, continuity_weight=1.0, orientation_weight=0.5):
+        """Store the search settings."""
+        self.n_candidates = n_candidates
+        self.continuity_weight = continuity_weight
+        self.orientation_weight = orientation_weight
+        self.params = TrainingParams()
+
+    def _arm(self, skeleton, side):
+        return baselines.wrist_arm_features(skeleton.positions, skeleton.orientations, side,
+                                            self.orientation_weight)
+
+    def fit(self, takes, hands, cache):
+        """Cut the training takes into segments and index them per hand."""
+        spec = self.params.feature_spec()
+        self.models = {}
+        for side in SIDES[hands]:
+            segments = []
+            for take in takes:
+                arm = self._arm(take.skeleton, side)
+                for start, end in _take_segments(take.skeleton, side, self.params, spec):
+                    named = [x for x in take.labels[start:end] if x]
+                    label = (max(set(named), key=named.count)
+                             if 2 * len(named) >= end - start else '')
+                    segments.append(baselines.MotionSegment(
+                        arm[start:end], take.fingers[side][start:end], label))
+            self.models[side] = baselines.SegmentSearchBaseline(
+                self.n_candidates, self.continuity_weight).fit(segments)
+        return self
+
+    def predict(self, held, side, classes, features):
+        """Segment the whole held-out take, match each segment, return fingers per frame."""
+        spec = self.params.feature_spec()
+        arm = self._arm(held.sensor, side)
+        cuts = _take_segments(held.sensor, side, self.params, spec)
+        fingers, labels, _ = self.models[side].predict([arm[a:b] for a, b in cuts])
+        return fingers, scoring.label_weights(labels, classes)
+
+
+def default_methods(ours_training=None, ours_estimator=None, tuner=None, baselines_too=True):
+    """Return the methods of a full evaluation, ours first."""
+    methods = [HHMMMethod('finger_synth', ours_training, ours_estimator, tuner),
+               HHMMMethod('paper', PAPER_TRAINING, PAPER_ESTIMATOR)]
+    if baselines_too:
+        methods += [MeanPoseMethod(), NearestNeighbourMethod(), SegmentSearchMethod()]
+    return methods
+
+
+def leave_one_out(n_takes):
+    """Return LOO folds: a list of (train indices, held-out indices)."""
+    return [([j for j in range(n_takes) if j != i], [i]) for i in range(n_takes)]
+
+
+def k_folds(n_takes, k, seed=0):
+    """Return k shuffled folds of takes (held-out sets disjoint, covering every take)."""
+    order = np.random.default_rng(seed).permutation(n_takes)
+    parts = np.array_split(order, min(k, n_takes))
+    return [(sorted(set(range(n_takes)) - set(p.tolist())), sorted(p.tolist())) for p in parts]
+
+
+def evaluate(takes, methods, folds, hands='both', sensor_seed=0, noise=None, progress=True,
+             keep_outputs=None):
+    """
+    Run the cross-validation and return the report dict.
+
+    :param takes: list of Take (from :func:`finger_synth.learn.training.load_takes`).
+    :param methods: list of method objects (:func:`default_methods`).
+    :param folds: list of (train indices, held-out indices).
+    :param hands: 'left', 'right' or 'both'.
+    :param sensor_seed: base seed; take i is recorded with seed ``sensor_seed + i``.
+    :param noise: SensorNoise (default: SensorNoise()).
+    :param progress: fold-by-fold progress on stderr.
+    :param keep_outputs: optional dict filled with per (take, side) outputs for plots.
+    :return: dict with the first method's figures at top level and ``baselines``.
+    """
+    started = time.perf_counter()
+    classes = sorted({label for take in takes for label in take.labels if label})
+    dt = 1.0 / float(getattr(takes[0].skeleton, 'rate', 30.0) or 30.0)
+    scores = {m.name: scoring.MethodScore(classes, dt) for m in methods}
+    cache = {}
+    for k, (train_index, test_index) in enumerate(folds):
+        fold_start = time.perf_counter()
+        training = [takes[i] for i in train_index]
+        for method in methods:
+            method.fit(training, hands, cache)
+        for i in test_index:
+            held = HeldOutTake(takes[i], sensor_seed + i, noise)
+            feature_cache = {}
+
+            def features(spec_dict, side, held=held, feature_cache=feature_cache):
+                key = (json.dumps(spec_dict, sort_keys=True), side)
+                if key not in feature_cache:
+                    feature_cache[key] = stream_features(
+                        held.sensor, side, HandFeatureSpec.from_dict(spec_dict))
+                return feature_cache[key]
+
+            for method in methods:
+                per_side = []
+                for side in SIDES[hands]:
+                    fingers, weights = method.predict(held, side, classes, features)
+                    per_side.append((side, fingers, weights))
+                    if keep_outputs is not None:
+                        keep_outputs.setdefault((held.take.name, side), {})[method.name] = \
+                            fingers
+                if keep_outputs is not None:
+                    for side in SIDES[hands]:
+                        keep_outputs[(held.take.name, side)]['_truth'] = held.truth(side)
+                        keep_outputs[(held.take.name, side)]['_frames'] = held.frame_index
+                _score_take(scores[method.name], held, per_side)
+        _progress(progress, 'fold %d/%d: held out %s, %.1f s'
+                  % (k + 1, len(folds), ','.join(takes[i].name for i in test_index),
+                     time.perf_counter() - fold_start))
+    report = _assemble(methods, scores, classes, hands, sensor_seed, folds)
+    report['seconds'] = round(time.perf_counter() - started, 2)
+    return report
+
+
+def _score_take(score, held, per_side):
+    """Score both hands of a held-out take as one take: weights add, frames concatenate."""
+    weights = sum(w for _, _, w in per_side)
+    fingers = np.concatenate([f for _, f, _ in per_side], axis=1)
+    truth = np.concatenate([held.truth(side) for side, _, _ in per_side], axis=1)
+    score.add_take(held.take.name, fingers, truth, held.frame_index, weights, held.gestures)
+
+
+def _assemble(methods, scores, classes, hands, sensor_seed, folds):
+    first = methods[0]
+    report = {'protocol': None, 'classes': classes, 'hands': hands,
+              'sensor_seed': sensor_seed, 'folds': len(folds), 'method': first.name}
+    report.update(scores[first.name].summary(first.with_classes))
+    report['baselines'] = {m.name: scores[m.name].summary(m.with_classes)
+                           for m in methods[1:]}
+    report['settings'] = {m.name: getattr(m, 'fold_settings', None) for m in methods
+                          if getattr(m, 'fold_settings', None)}
+    return report
+
+
+def _progress(enabled, message):
+    if enabled:
+        print('evaluate: ' + message, file=sys.stderr, flush=True)
