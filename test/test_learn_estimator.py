@@ -22,7 +22,7 @@ from finger_synth.learn.hhmm import (
     HierarchicalHMM, make_synthetic_chains, make_synthetic_hhmm, PAPER_PHASE_TRANSITIONS)
 
 N_HAND, N_FINGER = 4, 3
-EXACT = {'prune_threshold': 0.0, 'output_threshold': 0.0}
+EXACT = {'prune_threshold': 0.0, 'output_threshold': 0.0, 'smoothing': 0.0}
 
 
 def _chains(n_segments=10, frames=6, seed=0):
@@ -136,7 +136,8 @@ def test_trained_chains_are_reproduced_closely():
     chains = _chains(n_segments=15, frames=8, seed=6)
     model = HierarchicalHMM(N_HAND).fit(chains)
     hand, fingers, _ = _grammar_stream(chains, 12, seed=7)
-    batch = FingerEstimator(model).filter_batch(hand)
+    # Unsmoothed: these synthetic segments jump from one to the next, real takes do not.
+    batch = FingerEstimator(model, smoothing=0.0).filter_batch(hand)
     rms = np.sqrt(np.mean((batch.fingers - fingers) ** 2))
     spread = fingers.std()
     # The samples are the representative frame plus members 0.05 apart, so a right
@@ -150,7 +151,7 @@ def test_default_pruning_stays_close_to_the_exact_recursion():
     hand, _, _ = _grammar_stream(chains, 10, seed=9)
     hand = hand + np.random.default_rng(10).normal(scale=0.2, size=hand.shape)
     exact = FingerEstimator(model, **EXACT).filter_batch(hand)
-    pruned = FingerEstimator(model).filter_batch(hand)
+    pruned = FingerEstimator(model, smoothing=0.0).filter_batch(hand)
     np.testing.assert_allclose(pruned.fingers, exact.fingers, atol=1e-4)
     np.testing.assert_allclose(pruned.phase_posterior, exact.phase_posterior, atol=1e-6)
 
@@ -217,7 +218,7 @@ def test_smoothing_removes_the_jump_at_a_switch_without_latency():
     chains = _chains(n_segments=10, frames=12, seed=13)
     model = HierarchicalHMM(N_HAND).fit(chains)
     hand, _, _ = _grammar_stream(chains, 6, seed=14)
-    raw = FingerEstimator(model).filter_batch(hand)
+    raw = FingerEstimator(model, smoothing=0.0).filter_batch(hand)
     smooth = FingerEstimator(model, smoothing=3.0).filter_batch(hand)
     switch = _first_switch(raw)
     # Identical until the first switch: the smoother only acts on switches (no lag).
@@ -227,7 +228,7 @@ def test_smoothing_removes_the_jump_at_a_switch_without_latency():
     assert raw_jump > 0.1 and smooth_jump < 0.5 * raw_jump
     # The offset decays to nothing: the smoothed output rejoins the raw target.
     long_hand = np.concatenate([hand[:switch + 1], np.repeat(hand[switch:switch + 1], 150, 0)])
-    raw_long = FingerEstimator(model).filter_batch(long_hand)
+    raw_long = FingerEstimator(model, smoothing=0.0).filter_batch(long_hand)
     smooth_long = FingerEstimator(model, smoothing=3.0).filter_batch(long_hand)
     np.testing.assert_allclose(smooth_long.fingers[-1], raw_long.fingers[-1], atol=1e-9)
 

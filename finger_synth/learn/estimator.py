@@ -30,7 +30,10 @@ Pruning (documented thresholds): a state whose predicted probability is below
 ``prune_threshold`` is skipped for the emission and set to zero (beam search; exact with 0);
 a state whose posterior is below ``output_threshold`` is left out of the finger output, which
 is renormalised over the rest (exact with 0). The mass left out of the output is at most
-``output_threshold`` times the number of states below it.
+``output_threshold`` times the number of states below it. The default prune threshold is tiny
+(1e-100) on purpose: on the default corpus, thresholds of 1e-30 and above lose hypotheses the
+recursion later needs (the finger error doubled), while 1e-50 and below gave outputs identical
+to the exact recursion and still skip about half the states.
 
 Missing input: a frame with any NaN/inf feature makes a predict-only step (transition without
 emission); the finger output is held and flagged ``valid=False``. After more than ``max_gap``
@@ -117,8 +120,8 @@ class BatchOutput:
 class FingerEstimator:
     """Frame-by-frame finger synthesis from hand features with a fitted HierarchicalHMM."""
 
-    def __init__(self, hhmm, output='likeliest', regression=True, smoothing=0.0,
-                 prune_threshold=1e-10, output_threshold=1e-6, max_gap=15):
+    def __init__(self, hhmm, output='likeliest', regression=True, smoothing=2.0,
+                 prune_threshold=1e-100, output_threshold=1e-6, max_gap=15):
         """
         Configure the estimator.
 
