@@ -1,0 +1,176 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+finger_synth_node in-process, without DDS processes.
+
+The parameter table against config/finger_synth.yaml, start-up errors, and one TF message
+through an executor (the tf2_ros_py way of testing a ROS layer).
+"""
+
+from pathlib import Path
+
+from finger_synth.learn.features import HandFeatureSpec
+from finger_synth.learn.hhmm import make_synthetic_hhmm
+from finger_synth.learn.model import FingerModel
+from finger_synth.learn.model_file import save_model
+from finger_synth.motion.finger_angles import joint_names
+from finger_synth.sensor.tf_layout import skeleton_transforms
+from finger_synth.synthesis.skeleton_motion import waving_frames
+
+import numpy as np
+import pytest
+import yaml
+
+rclpy = pytest.importorskip('rclpy')
+from finger_synth.nodes import finger_synth_node, joint_state_recorder  # noqa: E402, I100
+from finger_synth.nodes.finger_synth_node import (FingerSynthNode, ns_to_stamp,  # noqa: E402
+                                                  resolve_package_uri, stamp_to_ns,
+                                                  StartupError, transforms_from_message)
+from geometry_msgs.msg import TransformStamped  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from tf2_msgs.msg import TFMessage  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[1]
+SIDES = ('left', 'right')
+
+
+@pytest.fixture(scope='module')
+def model_file(tmp_path_factory):
+    spec = HandFeatureSpec()
+    model = FingerModel(
+        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
+               for seed, side in enumerate(SIDES)},
+        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
+    path = tmp_path_factory.mktemp('params_model') / 'synthetic.npz'
+    save_model(model, path)
+    return path
+
+
+@pytest.fixture
+def context():
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    yield context
+    rclpy.shutdown(context=context)
+
+
+def test_config_file_holds_every_parameter_with_its_default():
+    data = yaml.safe_load((REPO / 'config' / 'finger_synth.yaml').read_text())
+    values = data['finger_synth_node']['ros__parameters']
+    assert set(values) == set(finger_synth_node.PARAMETERS)
+    for name, (default, _) in finger_synth_node.PARAMETERS.items():
+        if isinstance(default, Parameter.Type):
+            assert values[name] == [], name
+        else:
+            # Same value and same YAML type (1 is an integer to ROS, not a double).
+            assert values[name] == default and type(values[name]) is type(default), name
+
+
+def test_every_parameter_is_declared_read_only_with_a_description(context, model_file):
+    node = FingerSynthNode(context=context, parameter_overrides=[
+        Parameter('model_path', value=str(model_file)),
+        Parameter('body_ids', value=[2, 3]), Parameter('hands', value='left')])
+    try:
+        for name in finger_synth_node.PARAMETERS:
+            descriptor = node.describe_parameter(name)
+            assert descriptor.read_only and descriptor.description, name
+        assert node.synthesizer.config.body_ids == (2, 3)
+        assert node.synthesizer.config.sides == ('left',)
+        assert node.synthesizer.config.joint_limits  # the package URDF by default
+    finally:
+        node.destroy_node()
+    for name, (default, description) in joint_state_recorder.PARAMETERS.items():
+        assert description and not isinstance(default, Parameter.Type), name
+
+
+@pytest.mark.parametrize('overrides, message', [
+    ([], 'model_path is empty'),
+    ([Parameter('model_path', value='/nonexistent/model.npz')], 'nonexistent/model.npz'),
+    ([Parameter('hands', value='three')], 'hands must be one of'),
+    ([Parameter('fallback', value='explode')], "'explode' is not a valid Fallback"),
+    ([Parameter('urdf_path', value='/nonexistent/hands.urdf')], 'hands.urdf: cannot read'),
+    ([Parameter('drop_timeout', value=0.1)], 'drop_timeout'),
+])
+def test_start_up_errors_say_what_is_wrong(context, model_file, overrides, message):
+    names = {p.name for p in overrides}
+    if 'model_path' not in names and overrides:
+        overrides = overrides + [Parameter('model_path', value=str(model_file))]
+    with pytest.raises(StartupError, match=message):
+        FingerSynthNode(context=context, parameter_overrides=overrides)
+
+
+def test_stamps_and_transforms_convert_exactly():
+    msg = JointState()
+    ns_to_stamp(1_797_156_996_164_663_087, msg.header.stamp)
+    assert stamp_to_ns(msg.header.stamp) == 1_797_156_996_164_663_087
+    t = TransformStamped()
+    t.header.frame_id, t.child_frame_id = 'kinect_sensor', 'wrist_right_1'
+    t.transform.translation.x, t.transform.rotation.w = 0.25, 1.0
+    ns_to_stamp(5, t.header.stamp)
+    (got,) = transforms_from_message(TFMessage(transforms=[t]))
+    assert got.stamp_ns == 5 and got.child == 'wrist_right_1'
+    np.testing.assert_array_equal(got.translation, [0.25, 0.0, 0.0])
+    np.testing.assert_array_equal(got.rotation, [0.0, 0.0, 0.0, 1.0])
+    assert resolve_package_uri('package://finger_synth/urdf/hands.urdf').endswith('hands.urdf')
+    assert resolve_package_uri('/a/b.urdf') == '/a/b.urdf'
+    with pytest.raises(ValueError, match='no_such_package'):
+        resolve_package_uri('package://no_such_package/x.urdf')
+
+
+def test_one_tf_message_in_one_joint_state_out_in_process(context, model_file):
+    node = FingerSynthNode(context=context, parameter_overrides=[
+        Parameter('model_path', value=str(model_file))])
+    probe = rclpy.create_node('probe', context=context)
+    received = []
+    probe.create_subscription(JointState, '/finger_joint_states', received.append, 10)
+    publisher = probe.create_publisher(TFMessage, '/tf', 100)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    try:
+        frames = waving_frames(3, seed=1, start_time=1000.0)
+        for _ in range(200):
+            if publisher.get_subscription_count() and probe.count_publishers(
+                    '/finger_joint_states'):
+                break
+            executor.spin_once(timeout_sec=0.01)
+        for frame in frames:
+            msg = TFMessage()
+            for parent, child, translation, rotation in skeleton_transforms(frame):
+                t = TransformStamped()
+                ns_to_stamp(int(frame.time * 1e9), t.header.stamp)
+                t.header.frame_id, t.child_frame_id = parent, child
+                (t.transform.translation.x, t.transform.translation.y,
+                 t.transform.translation.z) = translation
+                (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+                 t.transform.rotation.w) = rotation
+                msg.transforms.append(t)
+            publisher.publish(msg)
+        for _ in range(300):
+            if len(received) >= 3:
+                break
+            executor.spin_once(timeout_sec=0.01)
+        assert [stamp_to_ns(m.header.stamp) for m in received] == \
+            [int(f.time * 1e9) for f in frames]
+        assert list(received[0].name) == joint_names('left') + joint_names('right')
+        assert node.published == 3
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
