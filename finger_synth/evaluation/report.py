@@ -47,8 +47,8 @@ def format_rate_table(report):
             _number(figures.get('finger_rmse_deg'), '%.2f'),
             _number(figures.get('finger_p95_deg'), '%.2f'),
             _number(figures.get('jerk_ratio'), '%.3g')))
-    lines.append('%-18s %7.1f %%   (paper, section 6.2)' % ('paper as reported',
-                                                          PAPER_RATE * 100))
+    lines.append('%-18s %7.1f %%   (paper, section 6.2)'
+                 % ('paper as reported', PAPER_RATE * 100))
     lines.append('%-18s %7.1f %%   (offline; as the paper reports it)'
                  % ('Joerg et al. 2012', JOERG_RATE * 100))
     return '\n'.join(lines)

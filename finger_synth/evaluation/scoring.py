@@ -23,7 +23,8 @@ likeliest phase for equation 9, all for the mixture), each sub-model voting for 
 label; for the k-NN baseline 1 for the neighbours' majority class; for the segment
 search 1 for the matched segment. Weight on unlabelled sources abstains, and so does a
 frame with held output (lost input). A gesture on which every frame abstains is
-*unassigned* and counts as wrong. Ties go to the class named first in ``classes``, so the rule is deterministic.
+*unassigned* and counts as wrong. Ties go to the class named first in ``classes``, so the
+rule is deterministic.
 """
 
 from dataclasses import dataclass
