@@ -41,8 +41,8 @@ kinect_bridge:
     bvh_path: 'corpus:rep01'
     # simulated source: BVH unit scale (0.01 for centimetres)
     bvh_scale: 1.0
-    # simulated source: skeleton mapping preset or YAML ('': detect)
-    mapping: ''
+    # simulated source: mapping preset, YAML file or 'auto' (detect)
+    mapping: 'auto'
     # simulated source: sensor rate, Hz
     sim_rate: 30.0
     # simulated source: Kinect-like noise and dropouts

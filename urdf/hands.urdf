@@ -1,11 +1,12 @@
 <?xml version="1.0"?>
 <!--
-  finger_synth hands: both hands of the performer, 20 one-axis revolute joints each
+  finger_synth hands - both hands of the performer, 20 one-axis revolute joints each
   (lh_/rh_ + FINGER_JOINTS of finger_synth.motion.finger_angles), human joint limits in
   radians, primitive geometry. Generated once and kept by hand; tests check names, limits
-  and forward kinematics (test/test_urdf_hands.py).
+  and forward kinematics (test/test_urdf_hands.py). No colon-space or space-hash anywhere in
+  this file, so that a launch file can pass it through its YAML-parsed param value.
 
-  Attachment: robot_state_publisher publishes the finger joints and the fixed joints below
+  Attachment. robot_state_publisher publishes the finger joints and the fixed joints below
   lh_mount / rh_mount. The floating joints hands_root -> lh_mount / rh_mount are never
   published by robot_state_publisher (it skips floating joints); instead the kinect_bridge
   publishes, for each body id k in its hand_body_ids parameter, static identity transforms
@@ -13,15 +14,15 @@
   wrist_right_k -> body_k/rh_mount. Run one robot_state_publisher per body with
   frame_prefix body_k/ and joint_states remapped to /finger_joint_states/body_k.
 
-  Hand frame (lh_palm, rh_palm): origin at the wrist, y toward the fingers (distal),
+  Hand frame (lh_palm, rh_palm) - origin at the wrist, y toward the fingers (distal),
   z out of the palm (palmar), x = y cross z (radial for the right hand, ulnar for the left).
   Flexion is positive when a finger curls toward the palm; abduction positive away from the
-  middle finger (middle finger: radially); thumb CMC abduction positive toward the palm.
+  middle finger (the middle finger radially); thumb CMC abduction positive toward the palm.
 -->
 <robot name="finger_synth_hands">
   <material name="skin"><color rgba="0.87 0.72 0.62 1.0"/></material>
   <link name="hands_root"/>
-  <!-- left hand: lh_mount is the Kinect wrist frame (y toward the hand, z the
+  <!-- left hand. lh_mount is the Kinect wrist frame (y toward the hand, z the
        bone normal); lh_palm has y distal, z palmar, x ulnar. -->
   <joint name="lh_mount_float" type="floating">
     <parent link="hands_root"/>
@@ -320,7 +321,7 @@
     <origin xyz="0 0.018 0" rpy="0 0 0"/>
   </joint>
   <link name="lh_little_tip"/>
-  <!-- right hand: rh_mount is the Kinect wrist frame (y toward the hand, z the
+  <!-- right hand. rh_mount is the Kinect wrist frame (y toward the hand, z the
        bone normal); rh_palm has y distal, z palmar, x radial. -->
   <joint name="rh_mount_float" type="floating">
     <parent link="hands_root"/>

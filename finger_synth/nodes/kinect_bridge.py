@@ -97,7 +97,7 @@ PARAMETERS = {
     'file_path': ('', 'file source: skeleton stream (.jsonl)'),
     'bvh_path': ('corpus:rep01', 'simulated source: BVH file, or corpus:<take> (made in memory)'),
     'bvh_scale': (1.0, 'simulated source: BVH unit scale (0.01 for centimetres)'),
-    'mapping': ('', "simulated source: skeleton mapping preset or YAML ('': detect)"),
+    'mapping': ('auto', "simulated source: mapping preset, YAML file or 'auto' (detect)"),
     'sim_rate': (30.0, 'simulated source: sensor rate, Hz'),
     'sim_noise': (True, 'simulated source: Kinect-like noise and dropouts'),
     'sim_seed': (0, 'simulated source: noise seed'),
@@ -247,7 +247,8 @@ class KinectBridge(Node):
         kind = v['source']
         try:
             if kind == 'simulated':
-                return SimulatedSource(v['bvh_path'] or None, mapping=v['mapping'] or None,
+                mapping = None if v['mapping'] in ('', 'auto') else v['mapping']
+                return SimulatedSource(v['bvh_path'] or None, mapping=mapping,
                                        scale=v['bvh_scale'], rate=v['sim_rate'],
                                        noise=v['sim_noise'], seed=v['sim_seed'],
                                        bodies=v['sim_bodies'], loop=v['loop'],
