@@ -27,6 +27,7 @@ import sys
 import threading
 import time
 
+from finger_synth.bags.reader import read_bag
 from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
 from finger_synth.learn.hhmm import make_synthetic_hhmm
 from finger_synth.learn.model import FingerModel
@@ -368,3 +369,25 @@ def test_a_model_that_fails_to_load_stops_the_node_with_an_error(tmp_path, model
         stop(process)
     text = (tmp_path / 'broken.log').read_text()
     assert 'broken.npz' in text and 'cannot load model_path' in text
+
+
+def test_record_bag_holds_what_the_node_published(graph, model_file, tmp_path):
+    harness, _, _ = graph
+    bag = tmp_path / 'bag'
+    process = start_node(model_file, tmp_path / 'bag_node.log', record_bag=str(bag),
+                         output_topic='/recorded_finger_joint_states')
+    try:
+        topic = '/recorded_finger_joint_states'
+        assert harness.wait_for(lambda: harness.node.count_publishers(topic) > 0, 20.0)
+        time.sleep(0.5)
+        sent = send(harness, body_frames(10, body_id=8, seed=9))
+        assert harness.wait_for(lambda: len(harness.received(8)) >= 10)
+        time.sleep(0.3)
+    finally:
+        stop(process)
+    assert process.returncode == 0, (tmp_path / 'bag_node.log').read_text()
+    stored = [m.decode() for m in read_bag(bag) if m.topic == '/recorded_finger_joint_states']
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in stored]
+    assert stamps[:10] == [s[0] for s in sent]
+    np.testing.assert_array_equal(np.array([m.position for m in stored[:10]]),
+                                  np.array([g[2] for g in harness.received(8)[:10]]))
