@@ -331,3 +331,11 @@ def test_the_bridge_starts_with_the_parameters_a_launch_file_gives_it(name):
             bridge.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_bridge_parameter_file_holds_every_declared_parameter_at_its_default():
+    document = yaml.safe_load((REPO / 'config' / 'kinect_bridge.yaml').read_text())
+    values = document['kinect_bridge']['ros__parameters']
+    assert list(values) == list(kinect_bridge.PARAMETERS)
+    for name, (default, _) in kinect_bridge.PARAMETERS.items():
+        assert values[name] == default and type(values[name]) is type(default), name

@@ -102,7 +102,7 @@
     <child link="lh_index_knuckle"/>
     <origin xyz="-0.03 0.09 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.4000" upper="0.4000" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_index_knuckle"/>
   <joint name="lh_index_mcp_flex" type="revolute">
@@ -124,7 +124,7 @@
     <child link="lh_index_middle"/>
     <origin xyz="0 0.045 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.1000" upper="1.9500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.2000" upper="1.9500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_index_middle">
     <visual>
@@ -158,7 +158,7 @@
     <child link="lh_middle_knuckle"/>
     <origin xyz="-0.01 0.093 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.4000" upper="0.4000" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_middle_knuckle"/>
   <joint name="lh_middle_mcp_flex" type="revolute">
@@ -180,7 +180,7 @@
     <child link="lh_middle_middle"/>
     <origin xyz="0 0.05 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.1000" upper="1.9500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.2000" upper="1.9500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_middle_middle">
     <visual>
@@ -214,7 +214,7 @@
     <child link="lh_ring_knuckle"/>
     <origin xyz="0.011 0.088 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.4000" upper="0.4000" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_ring_knuckle"/>
   <joint name="lh_ring_mcp_flex" type="revolute">
@@ -236,7 +236,7 @@
     <child link="lh_ring_middle"/>
     <origin xyz="0 0.047 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.1000" upper="1.9500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.2000" upper="1.9500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_ring_middle">
     <visual>
@@ -270,7 +270,7 @@
     <child link="lh_little_knuckle"/>
     <origin xyz="0.031 0.08 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.4000" upper="0.5500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.4500" upper="0.6500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_little_knuckle"/>
   <joint name="lh_little_mcp_flex" type="revolute">
@@ -292,7 +292,7 @@
     <child link="lh_little_middle"/>
     <origin xyz="0 0.037 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.1000" upper="1.9500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.2000" upper="1.9500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_little_middle">
     <visual>
@@ -401,7 +401,7 @@
     <child link="rh_index_knuckle"/>
     <origin xyz="0.03 0.09 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.4000" upper="0.4000" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_index_knuckle"/>
   <joint name="rh_index_mcp_flex" type="revolute">
@@ -423,7 +423,7 @@
     <child link="rh_index_middle"/>
     <origin xyz="0 0.045 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.1000" upper="1.9500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.2000" upper="1.9500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_index_middle">
     <visual>
@@ -457,7 +457,7 @@
     <child link="rh_middle_knuckle"/>
     <origin xyz="0.01 0.093 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.4000" upper="0.4000" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_middle_knuckle"/>
   <joint name="rh_middle_mcp_flex" type="revolute">
@@ -479,7 +479,7 @@
     <child link="rh_middle_middle"/>
     <origin xyz="0 0.05 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.1000" upper="1.9500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.2000" upper="1.9500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_middle_middle">
     <visual>
@@ -513,7 +513,7 @@
     <child link="rh_ring_knuckle"/>
     <origin xyz="-0.011 0.088 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.4000" upper="0.4000" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_ring_knuckle"/>
   <joint name="rh_ring_mcp_flex" type="revolute">
@@ -535,7 +535,7 @@
     <child link="rh_ring_middle"/>
     <origin xyz="0 0.047 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.1000" upper="1.9500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.2000" upper="1.9500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_ring_middle">
     <visual>
@@ -569,7 +569,7 @@
     <child link="rh_little_knuckle"/>
     <origin xyz="-0.031 0.08 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.4000" upper="0.5500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.4500" upper="0.6500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_little_knuckle"/>
   <joint name="rh_little_mcp_flex" type="revolute">
@@ -591,7 +591,7 @@
     <child link="rh_little_middle"/>
     <origin xyz="0 0.037 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.1000" upper="1.9500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.2000" upper="1.9500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_little_middle">
     <visual>
