@@ -86,7 +86,8 @@ def _damage(skeleton, seed):
 @pytest.mark.parametrize('side', ['left', 'right'])
 def test_stream_gives_the_batch_numbers_exactly(side):
     skeleton = _damage(make_body(150, seed=1), seed=2)
-    spec = HandFeatureSpec(groups=features.DEFAULT_GROUPS + ('thumb', 'distance'),
+    spec = HandFeatureSpec(groups=features.PAPER_GROUPS + ('thumb', 'distance',
+                                                           'wrist_position'),
                            weights={'delta_v': 0.1})
     batch = hand_features(skeleton, side, spec)
     stream = HandFeatureStream(side, spec)
@@ -104,7 +105,7 @@ def test_missing_joint_gives_a_nan_row_and_keeps_the_history():
     tracking[20, J['WristRight']] = kinect.TrackingState.NOT_TRACKED
     damaged = kinect.SensorSkeleton(skeleton.times, skeleton.positions,
                                     skeleton.orientations, tracking)
-    spec = HandFeatureSpec(groups=('wrist_velocity',))
+    spec = HandFeatureSpec(groups=('wrist_velocity',), smoothing=0.0)
     clean = hand_features(skeleton, 'right', spec)
     out = hand_features(damaged, 'right', spec)
     assert np.all(np.isnan(out[20]))
@@ -135,7 +136,7 @@ def test_features_ignore_placement_heading_and_body_size():
     moved_positions = turn.apply(moved.positions.reshape(-1, 3)).reshape(moved.positions.shape)
     moved = kinect.SensorSkeleton(moved.times, moved_positions + np.array([3.0, -1.0, 0.5]),
                                   moved.orientations, moved.tracking)
-    spec = HandFeatureSpec(groups=features.DEFAULT_GROUPS + ('wrist_position', 'distance'))
+    spec = HandFeatureSpec(groups=features.PAPER_GROUPS + ('wrist_position', 'distance'))
     for side in ('left', 'right'):
         np.testing.assert_allclose(hand_features(moved, side, spec),
                                    hand_features(skeleton, side, spec), atol=1e-9)

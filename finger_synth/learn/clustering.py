@@ -31,8 +31,16 @@ k-means is well kept and fast, and it needs N alignments instead of N^2 / 2.
 
 k comes from the elbow of the explained variance ``1 - inertia(k) / inertia(1)`` over
 ``k = 1 .. max_clusters`` (``kneed.KneeLocator``, concave increasing); where no knee exists
-(few segments, or a flat curve) the smallest k explaining ``fallback_variance`` is used. The
-representative of a cluster is the member whose vector is nearest the cluster centre.
+(few segments, or a flat curve) the smallest k explaining ``fallback_variance`` is used.
+``min_variance`` optionally raises k to the smallest k explaining that share: on the default
+corpus the knee sits at 4-5 clusters per phase for 8 gesture classes, too few for the
+sub-models to keep the classes apart. The representative of a cluster is the member whose
+vector is nearest the cluster centre.
+
+Two departures from the paper are parameters, off by default here and switched on by
+training's defaults: ``wrist_weight`` appends the aligned wrist trajectory to the finger
+frames, so that a cluster is coherent in the arm motion its sub-model must recognise, not
+only in its fingers.
 """
 
 import dataclasses
@@ -41,6 +49,7 @@ from dtaidistance import dtw_ndim
 from kneed import KneeLocator
 import numpy as np
 from sklearn.cluster import KMeans
+from threadpoolctl import threadpool_limits
 
 
 def align(wrist_a, wrist_b):
@@ -104,7 +113,7 @@ def _resample(frames, length):
                      for k in range(frames.shape[1])], axis=1)
 
 
-def aligned_vectors(wrists, fingers, reference, length=16):
+def aligned_vectors(wrists, fingers, reference, length=16, wrist_weight=0.0):
     """
     One fixed-length vector per segment: fingers DTW-aligned onto a reference's timeline.
 
@@ -118,19 +127,24 @@ def aligned_vectors(wrists, fingers, reference, length=16):
         Index of the reference segment.
     length : int
         Frames of the resampled timeline.
+    wrist_weight : float
+        When > 0, the aligned wrist trajectory, times this weight, is appended to each
+        vector (arm lengths against radians).
 
     Returns
     -------
-    np.ndarray, shape (len(wrists), length * D)
+    np.ndarray, shape (len(wrists), length * D) (+ length * 3 with the wrist)
 
     """
     ref = wrists[reference]
     out = []
     for wrist, finger in zip(wrists, fingers):
         path = align(ref, wrist)
-        sums = np.zeros((len(ref), finger.shape[1]))
+        frames = finger if wrist_weight <= 0 else np.concatenate(
+            [finger, wrist_weight * np.asarray(wrist)], axis=1)
+        sums = np.zeros((len(ref), frames.shape[1]))
         counts = np.zeros(len(ref))
-        np.add.at(sums, path[:, 0], finger[path[:, 1]])
+        np.add.at(sums, path[:, 0], frames[path[:, 1]])
         np.add.at(counts, path[:, 0], 1.0)
         out.append(_resample(sums / counts[:, None], length).ravel())
     return np.asarray(out)
@@ -170,7 +184,7 @@ class PhaseClustering:
     n_clusters: int
 
 
-def choose_k(explained_variance, fallback_variance=0.8):
+def choose_k(explained_variance, fallback_variance=0.8, min_variance=0.0):
     """
     Choose k at the elbow of the explained-variance curve (k = 1 .. len(curve)).
 
@@ -179,7 +193,10 @@ def choose_k(explained_variance, fallback_variance=0.8):
     explained_variance : np.ndarray, shape (K,)
         Non-decreasing values in [0, 1], first 0.
     fallback_variance : float
-        Used when no knee is found: the smallest k reaching this share.
+        Used when no knee is found: the smallest k reaching this share of the last value.
+    min_variance : float
+        Floor: k is raised, if needed, to the smallest k explaining this share (0: the
+        elbow alone).
 
     Returns
     -------
@@ -187,19 +204,25 @@ def choose_k(explained_variance, fallback_variance=0.8):
 
     """
     ev = np.asarray(explained_variance, float)
+    if len(ev) == 0:
+        return 1
     ks = np.arange(1, len(ev) + 1)
+    k = None
     if len(ev) >= 3 and ev[-1] > 1e-9:
         knee = KneeLocator(ks, ev, curve='concave', direction='increasing').knee
         if knee is not None:
-            return int(knee)
-    if len(ev) == 0:
-        return 1
-    reached = np.flatnonzero(ev >= fallback_variance * max(ev[-1], 1e-12))
-    return int(ks[reached[0]]) if len(reached) else int(ks[-1])
+            k = int(knee)
+    if k is None:
+        reached = np.flatnonzero(ev >= fallback_variance * max(ev[-1], 1e-12))
+        k = int(ks[reached[0]]) if len(reached) else int(ks[-1])
+    if min_variance > 0:
+        reached = np.flatnonzero(ev >= min_variance)
+        k = max(k, int(ks[reached[0]]) if len(reached) else int(ks[-1]))
+    return k
 
 
 def cluster_phase(wrists, fingers, max_clusters=12, length=16, seed=0,
-                  fallback_variance=0.8, n_init=4):
+                  fallback_variance=0.8, n_init=4, wrist_weight=0.0, min_variance=0.0):
     """
     Cluster the segments of one phase.
 
@@ -215,10 +238,13 @@ def cluster_phase(wrists, fingers, max_clusters=12, length=16, seed=0,
         Frames of the resampled aligned timeline.
     seed : int
         Seed of k-means.
-    fallback_variance : float
+    fallback_variance, min_variance : float
         See :func:`choose_k`.
     n_init : int
         k-means restarts.
+    wrist_weight : float
+        Weight of the aligned wrist trajectory in the vectors (0: fingers only, as the
+        paper; see :func:`aligned_vectors`).
 
     Returns
     -------
@@ -235,21 +261,24 @@ def cluster_phase(wrists, fingers, max_clusters=12, length=16, seed=0,
         if len(w) != len(f) or len(w) == 0:
             raise ValueError(f'cluster_phase: segment {i} has {len(w)} wrist and {len(f)} '
                              f'finger frames')
-    vectors = aligned_vectors(wrists, fingers, wrist_medoid(wrists), length)
+    vectors = aligned_vectors(wrists, fingers, wrist_medoid(wrists), length, wrist_weight)
     total = float(((vectors - vectors.mean(axis=0)) ** 2).sum())
     k_max = min(max_clusters, n)
     fits = []
     explained = []
-    for k in range(1, k_max + 1):
-        model = KMeans(n_clusters=k, n_init=n_init, random_state=seed).fit(vectors)
-        fits.append(model)
-        explained.append(1.0 - model.inertia_ / total if total > 0 else 1.0)
-        if model.inertia_ <= 1e-12 * max(total, 1.0):
-            # Every segment sits on a centre: more clusters cannot explain more.
-            break
+    # One thread: k-means on a few hundred small vectors is slower with OpenMP threads
+    # competing (six times here on a loaded two-core machine).
+    with threadpool_limits(limits=1):
+        for k in range(1, k_max + 1):
+            model = KMeans(n_clusters=k, n_init=n_init, random_state=seed).fit(vectors)
+            fits.append(model)
+            explained.append(1.0 - model.inertia_ / total if total > 0 else 1.0)
+            if model.inertia_ <= 1e-12 * max(total, 1.0):
+                # Every segment sits on a centre: more clusters cannot explain more.
+                break
     explained = np.maximum.accumulate(np.asarray(explained))
     explained[0] = 0.0
-    k = choose_k(explained, fallback_variance) if total > 0 else 1
+    k = choose_k(explained, fallback_variance, min_variance) if total > 0 else 1
     model = fits[k - 1]
     labels = model.labels_.astype(int)
     # k-means may leave a cluster empty on degenerate data: relabel to 0..k'-1.

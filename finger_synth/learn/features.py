@@ -35,7 +35,10 @@ Mirroring. With ``mirror_left=True`` (default) the left hand's vectors have thei
 (``y``) component negated, so a left-arm feature means the same thing as the right-arm one
 (negative ``y`` = away from the body, for either arm). Each hand still gets its own model.
 
-The feature groups, in this order (names for each column from :meth:`HandFeatureSpec.names`):
+The feature groups (a spec lists the ones it uses, in its order; ``DEFAULT_GROUPS`` are the
+direction groups with ``thumb``, then ``wrist_position``, ``distance``, ``delta_d``,
+``delta_v``; ``PAPER_GROUPS`` the paper's h_t, directions and velocities; names for each
+column from :meth:`HandFeatureSpec.names`):
 
 ======================  ===  ==============================================================
 group                   dim  meaning (root frame; lengths in arm lengths, time in seconds)
@@ -43,14 +46,14 @@ group                   dim  meaning (root frame; lengths in arm lengths, time i
 ``upper_arm``           3    unit direction shoulder -> elbow ("shoulder orientation")
 ``forearm``             3    unit direction elbow -> wrist ("elbow orientation")
 ``hand``                3    unit direction wrist -> hand ("wrist orientation")
-``thumb``               3    (optional) unit direction wrist -> thumb (the wrist's twist)
+``thumb``               3    unit direction wrist -> thumb (the wrist's twist)
 ``shoulder_velocity``   3    velocity of the shoulder relative to the root, arm lengths / s
 ``elbow_velocity``      3    velocity of the elbow relative to the root, arm lengths / s
 ``wrist_velocity``      3    velocity of the wrist relative to the root, arm lengths / s
 ``delta_d``             1    rate of change of the wrist distance from rest, arm lengths / s
 ``delta_v``             1    rate of change of the wrist speed, arm lengths / s^2
-``wrist_position``      3    (optional) wrist relative to the shoulder, arm lengths
-``distance``            1    (optional) wrist distance from the rest position, arm lengths
+``wrist_position``      3    wrist relative to the shoulder, arm lengths
+``distance``            1    wrist distance from the rest position, arm lengths
 ======================  ===  ==============================================================
 
 Bone directions are the continuous representation of the swing of each joint's orientation
@@ -69,7 +72,9 @@ last valid frame divided by the true time step; when there is no previous valid 
 is older than ``max_gap`` seconds, or time did not advance, the history restarts (velocities
 and deltas are 0 for that frame; ``delta_v`` also 0 on the next). A frame where a needed joint
 is not tracked (or inferred, with ``accept_inferred=False``) or non-finite gives a NaN row
-and leaves the history untouched.
+and leaves the history untouched. With ``smoothing > 0`` the joint positions behind the
+velocities, ``wrist_position``, ``distance`` and ``delta_d`` (and the speed behind
+``delta_v``) are exponentially smoothed, causally, restarting with the history.
 """
 
 import dataclasses
@@ -93,8 +98,15 @@ GROUP_SIZES = {
     'distance': 1,
 }
 
-DEFAULT_GROUPS = ('upper_arm', 'forearm', 'hand', 'shoulder_velocity', 'elbow_velocity',
-                  'wrist_velocity', 'delta_d', 'delta_v')
+# Positions rather than velocities by default: under the simulated sensor's 5 mm jitter the
+# velocity groups made the estimate worse than the mean pose, the smoothed positions did not
+# (right hand, default corpus, training takes through the simulator: RMS finger error 1.1-1.3
+# against 0.3-0.4 of the mean pose's).
+PAPER_GROUPS = ('upper_arm', 'forearm', 'hand', 'shoulder_velocity', 'elbow_velocity',
+                'wrist_velocity', 'delta_d', 'delta_v')
+DEFAULT_GROUPS = ('upper_arm', 'forearm', 'hand', 'thumb', 'wrist_position', 'distance',
+                  'delta_d', 'delta_v')
+DEFAULT_SMOOTHING = 0.6
 
 _ARM_JOINTS = {
     side: tuple(kinect.JOINT_INDEX[name + suffix]
@@ -136,6 +148,12 @@ class HandFeatureSpec:
         Use joints the sensor reports as INFERRED (else they count as missing).
     max_gap : float
         Seconds after which the velocity history restarts.
+    smoothing : float
+        Causal exponential smoothing of the joint positions (and the wrist speed) before
+        they are differenced, in [0, 1): the weight of the previous smoothed value (0: off,
+        default 0.6).
+        Sensor jitter is amplified by each difference (``delta_v`` is a second one); a
+        value ``a`` delays by about ``a / (1 - a)`` frames.
     rate : float
         Nominal sensor rate, Hz (documentation of the training rate; the true time steps are
         used for differences).
@@ -150,6 +168,7 @@ class HandFeatureSpec:
     mirror_left: bool = True
     accept_inferred: bool = True
     max_gap: float = 0.25
+    smoothing: float = DEFAULT_SMOOTHING
     rate: float = 30.0
 
     def __post_init__(self):
@@ -178,6 +197,9 @@ class HandFeatureSpec:
                              f'{sorted(_LATERAL)}, got {self.root_lateral!r}')
         if not (np.isfinite(self.max_gap) and self.max_gap > 0):
             raise ValueError(f'HandFeatureSpec.max_gap: expected > 0 s, got {self.max_gap!r}')
+        if not (np.isfinite(self.smoothing) and 0 <= self.smoothing < 1):
+            raise ValueError(f'HandFeatureSpec.smoothing: expected 0 <= smoothing < 1, got '
+                             f'{self.smoothing!r}')
         if not (np.isfinite(self.rate) and self.rate > 0):
             raise ValueError(f'HandFeatureSpec.rate: expected > 0 Hz, got {self.rate!r}')
 
@@ -308,11 +330,14 @@ class _History:
         self.length_count += 1
         scale = self.length_sum / self.length_count
         joints = joints / scale
+        restart = (self.time is None or not (time > self.time)
+                   or time - self.time > spec.max_gap)
+        keep = spec.smoothing
+        if not restart and keep > 0:
+            joints = keep * self.joints + (1.0 - keep) * joints
         wrist = joints[2] - joints[0]
         offset = wrist - rest
         distance = float(np.sqrt((offset * offset).sum()))
-        restart = (self.time is None or not (time > self.time)
-                   or time - self.time > spec.max_gap)
         if restart:
             velocity = np.zeros((3, 3))
             speed = None
@@ -323,6 +348,8 @@ class _History:
             velocity = (joints - self.joints) / dt
             wrist_velocity = velocity[2] - velocity[0]
             speed = float(np.sqrt((wrist_velocity * wrist_velocity).sum()))
+            if self.speed is not None and keep > 0:
+                speed = keep * self.speed + (1.0 - keep) * speed
             delta_d = (distance - self.distance) / dt
             delta_v = 0.0 if self.speed is None else (speed - self.speed) / dt
         self.time = time

@@ -29,9 +29,20 @@ clusters, their representatives and the DTW-aligned samples of their members
 (:mod:`~finger_synth.learn.clustering`); one :class:`~finger_synth.learn.hhmm.StateChain` per
 cluster and a fitted :class:`~finger_synth.learn.hhmm.HierarchicalHMM`.
 
+Defaults that depart from the paper (each a :class:`TrainingParams` field; ``PAPER_PARAMS``
+restores the paper's choices): smoothed position features instead of velocities (sensor
+jitter), the wrist trajectory beside the fingers in the clustering vectors, k raised to
+explain 95 % of the variance, members' own fingers in the state statistics, and full hand
+covariances with a relative floor of 0.5 in the HHMM. Measured on the default corpus (right
+hand, the estimator run on 4 of the training takes, RMS finger error over the mean pose's):
+``PAPER_PARAMS`` 0.48-0.59 on clean input; these defaults 0.24-0.27 clean and 0.27-0.38
+through the simulated sensor (the paper's velocity features there: 1.1-1.3, worse than the
+mean pose).
+
 Labels. ``labels.csv`` in a data directory has the header ``file,class,start_frame,end_frame``
-with frames at the BVH's own rate, both ends inclusive; ``file`` is the BVH's file name (with
-or without ``.bvh``). A frame at the sensor rate takes the label whose range holds the source
+with frames at the BVH's own rate, both ends inclusive (a later row wins a shared frame);
+``file`` is the BVH's file name (with or without ``.bvh``); an empty class marks unlabelled
+frames. A frame at the sensor rate takes the label whose range holds the source
 frame nearest its time. A segment is labelled with the class of at least half its frames (else
 ''), a sub-model with the most common label among its members ('' when unlabelled members are
 the majority).
@@ -47,8 +58,9 @@ import sys
 import time
 
 from finger_synth.learn import clustering
-from finger_synth.learn.features import (DEFAULT_GROUPS, estimate_rest, hand_features,
-                                         HandFeatureSpec, wrist_speed, wrist_trajectory)
+from finger_synth.learn.features import (DEFAULT_GROUPS, DEFAULT_SMOOTHING, estimate_rest,
+                                         hand_features, HandFeatureSpec, wrist_speed,
+                                         wrist_trajectory)
 from finger_synth.learn.hhmm import HierarchicalHMM, StateChain
 from finger_synth.learn.model import FingerModel
 from finger_synth.learn.segmentation import (DEFAULT_MIN_LENGTH, DEFAULT_STATIC_THRESHOLD,
@@ -64,6 +76,16 @@ import numpy as np
 SIDES = ('left', 'right')
 HANDS = {'left': ('left',), 'right': ('right',), 'both': ('left', 'right')}
 LABEL_COLUMNS = ('file', 'class', 'start_frame', 'end_frame')
+# Full hand covariances and a generous relative floor: with the diagonal default and 0.02
+# the estimator did no better than the mean pose on the default corpus's training takes.
+DEFAULT_HHMM = {'covariance_type': 'full', 'reg_rel': 0.5}
+# The paper's method as written, for comparison (pass as ``params``): its h_t (directions
+# and velocities, no smoothing), finger-only clustering with k at the elbow, one finger output
+# per cluster, and the HHMM's own defaults.
+PAPER_PARAMS = {'feature_groups': ('upper_arm', 'forearm', 'hand', 'shoulder_velocity',
+                                   'elbow_velocity', 'wrist_velocity', 'delta_d', 'delta_v'),
+                'feature_smoothing': 0.0, 'cluster_wrist_weight': 0.0, 'min_variance': 0.0,
+                'max_clusters': 12, 'member_fingers': 'representative', 'hhmm': {}}
 
 
 class TrainingDataError(ValueError):
@@ -95,6 +117,12 @@ class TrainingParams:
         Frames of the aligned, resampled segment vectors k-means sees.
     fallback_variance : float
         Explained variance that picks k when the curve has no elbow.
+    min_variance : float
+        k is at least the smallest number of clusters explaining this share of the variance
+        (0: the elbow alone, as the paper).
+    cluster_wrist_weight : float
+        Weight of the aligned wrist trajectory beside the fingers in the k-means vectors
+        (0: the paper's finger-only clustering).
     member_fingers : str
         ``'own'`` (members' own aligned finger frames train a state) or ``'representative'``
         (the paper's single finger output per cluster).
@@ -106,6 +134,8 @@ class TrainingParams:
         Weight per feature group.
     root_lateral : str
         ``'shoulders'`` or ``'hips'``: the root frame's lateral axis.
+    feature_smoothing : float
+        ``HandFeatureSpec.smoothing`` (causal smoothing before differencing, 0: off).
     hhmm : dict
         Keyword arguments of :class:`~finger_synth.learn.hhmm.HierarchicalHMM` (besides
         ``n_hand_features``), e.g. ``reg_abs``, ``reg_rel``, ``self_transition``.
@@ -118,15 +148,18 @@ class TrainingParams:
     min_length: int = DEFAULT_MIN_LENGTH
     d_prominence: float = 0.02
     v_prominence: float = None
-    max_clusters: int = 12
+    max_clusters: int = 16
     cluster_length: int = 16
     fallback_variance: float = 0.8
+    min_variance: float = 0.95
+    cluster_wrist_weight: float = 3.0
     member_fingers: str = 'own'
     seed: int = 0
     feature_groups: tuple = DEFAULT_GROUPS
     feature_weights: dict = dataclasses.field(default_factory=dict)
     root_lateral: str = 'shoulders'
-    hhmm: dict = dataclasses.field(default_factory=dict)
+    feature_smoothing: float = DEFAULT_SMOOTHING
+    hhmm: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_HHMM))
 
     def __post_init__(self):
         """Validate; ValueError naming the bad field."""
@@ -142,6 +175,9 @@ class TrainingParams:
             ('cluster_length', int(self.cluster_length) == self.cluster_length
              and self.cluster_length >= 2),
             ('fallback_variance', 0 < self.fallback_variance <= 1),
+            ('min_variance', 0 <= self.min_variance <= 1),
+            ('cluster_wrist_weight', np.isfinite(self.cluster_wrist_weight)
+             and self.cluster_wrist_weight >= 0),
             ('member_fingers', self.member_fingers in ('own', 'representative')),
             ('hhmm', isinstance(self.hhmm, dict) and 'n_hand_features' not in self.hhmm),
         ]
@@ -155,7 +191,8 @@ class TrainingParams:
     def feature_spec(self, rest_wrist=None):
         """Return the HandFeatureSpec these parameters ask for (optionally with rests)."""
         kwargs = {'groups': self.feature_groups, 'weights': self.feature_weights,
-                  'root_lateral': self.root_lateral, 'rate': self.fps}
+                  'root_lateral': self.root_lateral, 'rate': self.fps,
+                  'smoothing': self.feature_smoothing}
         if rest_wrist is not None:
             kwargs['rest_wrist'] = rest_wrist
         return HandFeatureSpec(**kwargs)
@@ -284,8 +321,6 @@ def read_labels(path):
                 name, label = row[0].strip(), row[1].strip()
                 if not name:
                     raise TrainingDataError(f'{path}:{line}: field file is empty')
-                if not label:
-                    raise TrainingDataError(f'{path}:{line}: field class is empty')
                 frames = []
                 for field, text in zip(LABEL_COLUMNS[2:], row[2:]):
                     try:
@@ -299,7 +334,10 @@ def read_labels(path):
                                             f'0 <= start_frame <= end_frame, got {start}, '
                                             f'{end}')
                 stem = name[:-4] if name.lower().endswith('.bvh') else name
-                out.setdefault(stem, []).append((label, start, end))
+                rows = out.setdefault(stem, [])
+                if label:
+                    # An empty class marks unlabelled frames (rest), the same as no row.
+                    rows.append((label, start, end))
     except OSError as error:
         raise TrainingDataError(f'{path}: cannot read: {error.strerror or error}') from None
     except UnicodeDecodeError:
@@ -530,7 +568,9 @@ def train_hand(takes, side, spec, params, prepared, progress=False):
         result = clustering.cluster_phase([r.wrist for r in group], [r.fingers for r in group],
                                           max_clusters=params.max_clusters,
                                           length=params.cluster_length, seed=params.seed,
-                                          fallback_variance=params.fallback_variance)
+                                          fallback_variance=params.fallback_variance,
+                                          wrist_weight=params.cluster_wrist_weight,
+                                          min_variance=params.min_variance)
         for c, representative in enumerate(result.representatives):
             members = np.flatnonzero(result.labels == c)
             samples = clustering.chain_samples(
