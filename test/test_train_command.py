@@ -1,0 +1,96 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ``train`` subcommand: a model file and a summary, or exit 2 with a clear message."""
+
+import json
+
+from finger_synth import cli
+from finger_synth.learn.features import HandFeatureSpec
+from finger_synth.learn.model_file import load_model
+import pytest
+from test_learn_training import write_corpus
+
+
+@pytest.fixture(scope='module')
+def data(tmp_path_factory):
+    return write_corpus(tmp_path_factory.mktemp('train_cli') / 'data', n_takes=2, seed=1)
+
+
+def test_train_writes_a_model_and_prints_the_summary(data, tmp_path, capsys):
+    out = tmp_path / 'model.npz'
+    summary_path = tmp_path / 'summary.json'
+    code = cli.main(['train', str(data), '--out', str(out), '--skeleton', 'vicon',
+                     '--hands', 'right', '--static-threshold', '0.1', '--summary-json',
+                     str(summary_path)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert 'loading take 1/2' in captured.err and 'right P1:' in captured.err
+    for text in ('takes: 2', 'segments', 'clusters', 'frame-states: right', 'training time'):
+        assert text in captured.out
+    model = load_model(out)
+    assert set(model.hands) == {'right'}
+    assert model.training_params['static_threshold'] == 0.1
+    assert HandFeatureSpec.from_dict(model.feature_spec).n_features == \
+        model.hands['right'].n_hand_features
+    summary = json.loads(summary_path.read_text())
+    assert summary['hands']['right']['states'] == model.hands['right'].n_states_
+
+
+def test_params_file_and_quiet(data, tmp_path, capsys):
+    params = tmp_path / 'params.json'
+    params.write_text(json.dumps({'member_fingers': 'representative', 'min_length': 5}))
+    out = tmp_path / 'model.npz'
+    code = cli.main(['train', str(data), '--out', str(out), '--hands', 'left', '--params',
+                     str(params), '--min-length', '6', '--quiet'])
+    captured = capsys.readouterr()
+    assert code == 0 and captured.err == ''
+    model = load_model(out)
+    assert model.training_params['member_fingers'] == 'representative'
+    assert model.training_params['min_length'] == 6
+
+
+@pytest.mark.parametrize('case, expected', [
+    ('missing_dir', 'not a directory'),
+    ('bad_labels', 'labels.csv:2: expected 4 fields'),
+    ('bad_params', 'params.json:1: not valid JSON'),
+    ('unknown_param', 'unknown training parameters'),
+    ('bad_skeleton', 'neither a preset'),
+    ('no_out_dir', 'output directory does not exist'),
+])
+def test_bad_input_exits_2_with_a_message(data, tmp_path, capsys, case, expected):
+    args = ['train', str(data), '--out', str(tmp_path / 'm.npz'), '--quiet']
+    if case == 'missing_dir':
+        args[1] = str(tmp_path / 'nowhere')
+    elif case == 'bad_labels':
+        bad = tmp_path / 'bad'
+        bad.mkdir()
+        (bad / 'take00.bvh').write_bytes((data / 'take00.bvh').read_bytes())
+        (bad / 'labels.csv').write_text('file,class,start_frame,end_frame\ntake00,wave\n')
+        args[1] = str(bad)
+    elif case == 'bad_params':
+        (tmp_path / 'params.json').write_text('{"seed": ')
+        args += ['--params', str(tmp_path / 'params.json')]
+    elif case == 'unknown_param':
+        (tmp_path / 'params.json').write_text('{"colour": "red"}')
+        args += ['--params', str(tmp_path / 'params.json')]
+    elif case == 'bad_skeleton':
+        args += ['--skeleton', 'nosuchrig']
+    elif case == 'no_out_dir':
+        args[3] = str(tmp_path / 'missing' / 'm.npz')
+    code = cli.main(args)
+    captured = capsys.readouterr()
+    assert code == 2
+    assert captured.err.startswith('train: error: ') and expected in captured.err, captured.err
+    assert 'Traceback' not in captured.err
