@@ -218,3 +218,25 @@ def test_wrist_distance_speed_on_a_known_motion():
     rest = np.array([0.0, 0.0, -1.0])
     d_fixed, _ = wrist_distance_speed(skeleton, 'right', rest=rest)
     assert not np.allclose(d_fixed, d)
+
+
+def test_smoothing_tames_sensor_jitter_in_the_differenced_features():
+    clean = make_body(300, seed=9)
+    rng = np.random.default_rng(9)
+    jitter = 0.005 * rng.standard_normal(clean.positions.shape)
+    noisy = kinect.SensorSkeleton(clean.times, clean.positions + jitter, clean.orientations,
+                                  clean.tracking)
+    names = HandFeatureSpec().names()
+    errors = {}
+    for smoothing in (0.0, 0.6):
+        spec = HandFeatureSpec(smoothing=smoothing)
+        diff = hand_features(noisy, 'right', spec) - hand_features(clean, 'right', spec)
+        errors[smoothing] = {n: np.sqrt(np.mean(diff[10:, i] ** 2)) for i, n in
+                             enumerate(names)}
+    # An exponential filter with weight 0.6 passes a quarter of white noise's variance.
+    for name in ('delta_d', 'delta_v', 'distance'):
+        assert errors[0.6][name] < 0.7 * errors[0.0][name], (name, errors)
+    # Directions are not smoothed.
+    assert errors[0.6]['forearm.x'] == errors[0.0]['forearm.x']
+    with pytest.raises(ValueError, match='smoothing'):
+        HandFeatureSpec(smoothing=1.0)
