@@ -17,9 +17,10 @@ finger_synth_node:
     output_topic: /finger_joint_states
     per_body_topics: false
     status_topic: /finger_synth/status
-    # Estimator read-out (likeliest, submodel, mixture) and its switch smoothing in frames.
+    # Estimator read-out (likeliest, submodel, mixture) and its smoothing across sub-model
+    # switches in frames (both the estimator's own defaults).
     estimator_output: likeliest
-    switch_smoothing: 0.0
+    switch_smoothing: 2.0
     # Exponential smoothing of the published output (0: none).
     smoothing_time_constant: 0.0
     # Lost or invalid input: held for hold_time, then the fallback (ease, hold or zero).

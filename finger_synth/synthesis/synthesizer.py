@@ -58,7 +58,8 @@ class SynthesisConfig:
     Node behaviour that is not the model; every field is a node parameter of the same name.
 
     Times in seconds. ``body_ids`` empty follows every body; ``joint_limits`` maps a joint name
-    to (lower, upper) radians and clips the estimates (empty: no clipping).
+    to (lower, upper) radians and clips the estimates (empty: no clipping);
+    ``switch_smoothing`` None keeps the estimator's default.
     """
 
     hands: str = 'both'
@@ -67,7 +68,7 @@ class SynthesisConfig:
     sensor_frame: str = 'kinect_sensor'
     frame_prefix: str = ''
     estimator_output: str = 'likeliest'
-    switch_smoothing: float = 0.0
+    switch_smoothing: float | None = None
     shaper: ShaperConfig = dataclasses.field(default_factory=ShaperConfig)
     incomplete_wait: float = 0.05
     lost_timeout: float = 0.25
@@ -81,7 +82,7 @@ class SynthesisConfig:
         if self.estimator_output not in OUTPUT_MODES:
             raise ValueError(f'estimator_output must be one of {OUTPUT_MODES}, got '
                              f"'{self.estimator_output}'")
-        if not self.switch_smoothing >= 0:
+        if self.switch_smoothing is not None and not self.switch_smoothing >= 0:
             raise ValueError(f'switch_smoothing must be >= 0 frames, got {self.switch_smoothing}')
         for name in ('incomplete_wait', 'lost_timeout', 'drop_timeout', 'restart_jump'):
             if not getattr(self, name) > 0:
@@ -228,8 +229,10 @@ class FingerSynthesizer:
         relaxed = relaxed_pose(self.model.hands[side], len(names))
         if lower is not None:
             relaxed = np.clip(relaxed, lower, upper)
-        estimator = self.model.estimator(side, output=self.config.estimator_output,
-                                         smoothing=self.config.switch_smoothing)
+        options = {'output': self.config.estimator_output}
+        if self.config.switch_smoothing is not None:
+            options['smoothing'] = self.config.switch_smoothing
+        estimator = self.model.estimator(side, **options)
         stream = HandFeatureStream(side, self.feature_spec)
         return HandPipeline(side, stream, estimator, OutputShaper(relaxed, self.config.shaper),
                             names, lower, upper)
