@@ -42,6 +42,7 @@ import numpy as np
 RATE = 30.0
 LEAD_IN_S = 2.0
 STAMP_TOLERANCE_NS = 500_000  # the file keeps microseconds; the bridge rounds to ns
+PACING_LEAD_S = 0.015
 
 
 @dataclasses.dataclass
@@ -50,8 +51,9 @@ class HeldOutInput:
     The stream the bridge plays: ``lead_in`` still frames, then the take's sensor frames.
 
     ``stream_times`` (S,) seconds as read back from ``path``; ``frame_index`` (S,) the take's
-    30 Hz frame of each stream frame (-1 for the lead-in); ``n_frames`` the take's frames
-    (after cropping).
+    30 Hz frame of each stream frame (-1 for the lead-in); ``frames`` (S,) the SensorFrame
+    the bridge reads for each (None where the sensor dropped the frame); ``n_frames`` the
+    take's frames (after cropping).
     """
 
     path: Path
@@ -81,6 +83,12 @@ def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
     """
     Write the take through the simulated sensor as a skeleton stream file.
 
+    Every 30 Hz frame of the take gets a line; a frame the simulated sensor dropped is a line
+    without bodies, so the bridge's playback clock ticks exactly at 30 Hz and its stamps sit
+    within timer jitter of the moment it publishes. Every frame after the first is written
+    :data:`PACING_LEAD_S` early, so that timer jitter never holds one back to the next tick;
+    stamps are therefore that much before publication, and :func:`latency_ms` adds it back.
+
     Parameters
     ----------
     take
@@ -102,21 +110,33 @@ def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
     sensor = SimulatedSensor(SensorNoise() if noise is None else noise, seed).apply(
         take.skeleton)
     times0 = np.asarray(take.skeleton.times, dtype=float)
+    kept = dict(zip(np.round((np.asarray(sensor.times) - times0[0]) * RATE).astype(int),
+                    range(len(sensor))))
     lead_in = int(round(lead_in_s * RATE))
+    first = take.skeleton.frame(0)
     groups = []
-    first = dataclasses.replace(take.skeleton.frame(0))
-    for j in range(lead_in):
-        groups.append([dataclasses.replace(first, time=j / RATE)])
-    for i in range(len(sensor)):
-        frame = sensor.frame(i)
-        groups.append([dataclasses.replace(frame, time=lead_in / RATE + frame.time - times0[0])])
+    for j in range(lead_in + len(take)):
+        t = 0.0 if j == 0 else j / RATE - PACING_LEAD_S
+        k = j - lead_in
+        if k < 0:
+            groups.append([dataclasses.replace(first, time=t)])
+        elif k in kept:
+            groups.append([dataclasses.replace(sensor.frame(kept[k]), time=t)])
+        else:
+            groups.append([])
     write_skeleton_stream(path, groups)
     read_back = read_skeleton_stream(path)
     stream_times = np.array([t for t, _ in read_back])
-    frame_index = np.full(len(read_back), -1, dtype=int)
-    frame_index[lead_in:] = np.round((np.asarray(sensor.times) - times0[0]) * RATE).astype(int)
+    frame_index = np.arange(len(read_back)) - lead_in
+    frame_index[:lead_in] = -1
     return HeldOutInput(Path(path), stream_times, frame_index, lead_in, len(take),
-                        [frames[0] for _, frames in read_back])
+                        [frames[0] if frames else None for _, frames in read_back])
+
+
+def latency_ms(receive_ns, stamp_ns):
+    """Return the latency (ms) of outputs from their arrival and stamp (see build_input)."""
+    return (np.asarray(receive_ns, dtype=np.int64) - np.asarray(stamp_ns, dtype=np.int64)
+            ) / 1e6 - PACING_LEAD_S * 1e3
 
 
 def stream_stamps_ns(stream_times, start_ns):
@@ -124,7 +144,7 @@ def stream_stamps_ns(stream_times, start_ns):
     return start_ns + np.round(np.asarray(stream_times) * 1e9).astype(np.int64)
 
 
-def offline_synthesis(model, held_out, start_ns=0, config=None):
+def offline_synthesis(model, held_out, start_ns=0, config=None, first=0):
     """
     Run the synthesis core on the stream frames, as the node would receive them.
 
@@ -138,6 +158,9 @@ def offline_synthesis(model, held_out, start_ns=0, config=None):
         stamp of stream time 0 (int, nanoseconds).
     config
         SynthesisConfig (None: the node's defaults).
+    first
+        stream frame to start at (the first one the node heard: the estimator's state
+        depends on every frame it saw, so a comparison must start where the node did).
 
     Returns
     -------
@@ -148,7 +171,9 @@ def offline_synthesis(model, held_out, start_ns=0, config=None):
     wait_ns = int(synthesizer.config.incomplete_wait * 1e9) + 1
     stamps = stream_stamps_ns(held_out.stream_times, start_ns)
     by_stamp = {}
-    for frame, stamp in zip(held_out.frames, stamps):
+    for j, (frame, stamp) in enumerate(zip(held_out.frames, stamps)):
+        if frame is None or j < first:
+            continue
         transforms = [StampedTransform(int(stamp), parent, child, t, q)
                       for parent, child, t, q in skeleton_transforms(frame)]
         step = synthesizer.process(transforms, int(stamp))

@@ -26,7 +26,7 @@ bridge -> synthesis -> recorder, two DDS hops and the estimator.
 
 import dataclasses
 
-from finger_synth.demo.held_out import align_outputs
+from finger_synth.demo.held_out import align_outputs, latency_ms, offline_synthesis
 from finger_synth.evaluation.baselines import MeanPoseBaseline
 from finger_synth.evaluation.scoring import (decide_class, error_summary_deg,
                                              estimation_rate, gestures_from_frame_labels,
@@ -35,6 +35,7 @@ from finger_synth.motion.finger_angles import joint_names
 import numpy as np
 
 SIDES = ('left', 'right')
+IDENTICAL_RAD = 1e-6
 
 
 @dataclasses.dataclass
@@ -44,7 +45,9 @@ class DemoResult:
 
     ``synthesized``/``truth``: side -> (K, 20) radians (synthesized NaN where no output
     arrived); ``phase``/``label``: side -> K strings from the synthesis core on the same
-    frames; ``gestures``: list of (true class, estimated class, start, end).
+    frames; ``gestures``: list of (true class, estimated class, start, end);
+    ``identical_share`` the share of outputs equal to the core's (a node that stalled on a
+    loaded machine may reset its estimator where the core did not, and differ after that).
     """
 
     take: str
@@ -62,6 +65,7 @@ class DemoResult:
     error_p95_deg: float
     baseline_rms_deg: float
     determinism_deg: float
+    identical_share: float
     classes: list
 
     @property
@@ -97,7 +101,8 @@ def evaluate(take, held_out, records, offline, model, training_takes):
     records
         JointStateRecords from the recorder, in arrival order.
     offline
-        offline_synthesis result for the same stream (start_ns=0).
+        offline_synthesis result for the same stream (start_ns=0); rerun from the first
+        frame the node heard when that is not the first.
     model
         the FingerModel (class list in its metadata).
     training_takes
@@ -118,6 +123,10 @@ def evaluate(take, held_out, records, offline, model, training_takes):
     stamps = np.array([r.stamp_ns for r in records], dtype=np.int64)
     receive = np.array([r.receive_ns for r in records], dtype=np.int64)
     index, _ = align_outputs(stamps, positions, held_out, offline)
+    heard = index[index >= 0]
+    if heard.size and heard.min() > 0:
+        # The node heard nothing before this frame (start-up): compare from where it started.
+        offline = offline_synthesis(model, held_out, first=int(heard.min()))
     k_total = held_out.n_frames
     synth = np.full((k_total, len(names)), np.nan)
     on_take = np.zeros(len(records), dtype=bool)
@@ -131,7 +140,7 @@ def evaluate(take, held_out, records, offline, model, training_takes):
         if k >= 0:
             synth[k] = positions[r]
             on_take[r] = True
-    latency = (receive[on_take] - stamps[on_take]) / 1e6
+    latency = latency_ms(receive[on_take], stamps[on_take])
     span = (receive[on_take].max() - receive[on_take].min()) / 1e9 if on_take.sum() > 1 else 0
     rate = (on_take.sum() - 1) / span if span > 0 else float('nan')
     truth = np.hstack([take.fingers['left'], take.fingers['right']])[:k_total]
@@ -169,6 +178,8 @@ def evaluate(take, held_out, records, offline, model, training_takes):
         phase=phase, label=label, gestures=gestures, estimation_rate=rate_estimated,
         error_rms_deg=rms, error_p95_deg=p95, baseline_rms_deg=baseline_rms,
         determinism_deg=float(np.degrees(max(determinism))) if determinism else float('nan'),
+        identical_share=(float(np.mean(np.array(determinism) < IDENTICAL_RAD))
+                         if determinism else float('nan')),
         classes=classes)
 
 
@@ -187,8 +198,8 @@ def summary_text(result, timings, total_s, out_dir):
         f'{result.error_p95_deg:.1f}); mean-pose baseline {result.baseline_rms_deg:.1f} deg',
         f'  latency       median {result.latency_median_ms:.1f} ms, p99 '
         f'{result.latency_p99_ms:.1f} ms (bridge stamp -> recorder, over DDS)',
-        f'  determinism   graph vs core on the same frames: max {result.determinism_deg:.2g} '
-        'deg apart',
+        f'  determinism   {100.0 * result.identical_share:.0f} % of frames identical to the '
+        f'synthesis core on the same input (max {result.determinism_deg:.2g} deg apart)',
         '  time          ' + ', '.join(f'{name} {seconds:.0f} s'
                                        for name, seconds in timings.items())
         + f'; total {total_s:.0f} s',
@@ -211,5 +222,6 @@ def summary_dict(result, timings, total_s):
         'latency_median_ms': result.latency_median_ms,
         'latency_p99_ms': result.latency_p99_ms,
         'determinism_max_deg': result.determinism_deg,
+        'identical_to_core_share': result.identical_share,
         'stage_seconds': dict(timings), 'total_seconds': total_s,
     }
