@@ -184,11 +184,12 @@ SHAPES = {
         fingers=FINGER_POSES['doubt_shrug']),
     'palm_presentation': GestureShape(
         two_handed=True,
-        start={'wrist': (0.12, -0.52, 0.42), 'elbow': (0.3, -0.6, -0.8),
-               'point': (0.1, 0.0, 1.0), 'palm': (-0.4, 0.9, 0.0), 'clavicle': 0.0},
-        stroke=((0.50, {'wrist': (0.42, -0.40, 0.64), 'point': (0.45, 0.05, 0.9),
+        # Starts where large starts; the stroke opens less wide, lower and more forward.
+        start={'wrist': (0.10, -0.40, 0.48), 'elbow': (0.4, -0.6, -0.7),
+               'point': (-0.1, 0.1, 1.0), 'palm': (-0.8, 0.5, 0.0), 'clavicle': 0.02},
+        stroke=((0.50, {'wrist': (0.46, -0.32, 0.60), 'point': (0.45, 0.05, 0.9),
                         'palm': (0.0, 1.0, 0.15)}),
-                (0.25, {'wrist': (0.44, -0.42, 0.62)})),
+                (0.25, {'wrist': (0.48, -0.33, 0.58)})),
         fingers=FINGER_POSES['palm_presentation']),
     'ok': GestureShape(
         two_handed=False,
