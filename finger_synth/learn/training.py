@@ -681,9 +681,13 @@ def train(data_dirs, skeleton=None, hands='both', params=None, progress=True):
     if isinstance(params, dict) or params is None:
         params = TrainingParams.from_dict(params)
     takes = load_takes(data_dirs, skeleton, params.fps, params.scale, progress)
+    loaded = time.perf_counter()
     model = train_takes(takes, hands, params, progress)
     model.fingerprint = data_fingerprint(data_dirs)
-    model.metadata['summary']['seconds'] = round(time.perf_counter() - started, 3)
+    summary = model.metadata['summary']
+    summary['load_seconds'] = round(loaded - started, 3)
+    summary['train_seconds'] = summary['seconds']
+    summary['seconds'] = round(time.perf_counter() - started, 3)
     return model
 
 
@@ -717,6 +721,9 @@ def format_summary(summary):
              format_table1(summary),
              f'frame-states: {states}',
              f'training time: {summary["seconds"]:.1f} s']
+    if 'load_seconds' in summary:
+        lines[-1] += (f' (reading and projecting the takes {summary["load_seconds"]:.1f} s, '
+                      f'model {summary["train_seconds"]:.1f} s)')
     return '\n'.join(lines)
 
 
