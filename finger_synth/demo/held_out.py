@@ -214,7 +214,9 @@ def align_outputs(stamps_ns, positions, held_out, offline=None):
 
     """
     stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
-    grid = stream_stamps_ns(held_out.stream_times, 0)
+    # Only frames with a body are published: a dropped frame is a gap in the pattern.
+    playable = np.array([j for j, f in enumerate(held_out.frames) if f is not None], dtype=int)
+    grid = stream_stamps_ns(held_out.stream_times, 0)[playable]
     if len(stamps_ns) == 0 or len(grid) < 2:
         return np.full(len(stamps_ns), -1, dtype=int), 0
     relative = stamps_ns - stamps_ns[0]
@@ -231,10 +233,12 @@ def align_outputs(stamps_ns, positions, held_out, offline=None):
 
         def distance(j0):
             index = _match(grid, grid[j0] + relative, STAMP_TOLERANCE_NS)
-            errors = [np.nanmean(np.abs(positions[r] - offline[j].positions))
-                      for r, j in enumerate(index) if j >= 0 and offline[j] is not None]
+            errors = [np.nanmean(np.abs(positions[r] - offline[playable[j]].positions))
+                      for r, j in enumerate(index)
+                      if j >= 0 and offline[playable[j]] is not None]
             return np.mean(errors) if errors else np.inf
 
         chosen = min(candidates[:50], key=distance)
     index = _match(grid, grid[chosen] + relative, STAMP_TOLERANCE_NS)
-    return index, int(stamps_ns[0] - grid[chosen])
+    return np.where(index >= 0, playable[np.maximum(index, 0)], -1), \
+        int(stamps_ns[0] - grid[chosen])
