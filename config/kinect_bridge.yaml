@@ -25,6 +25,8 @@ kinect_bridge:
     max_bodies: 6
     # publish the skeleton MarkerArray
     publish_markers: true
+    # most MarkerArrays per second (RViz needs no more), Hz
+    marker_rate: 10.0
     # visualization_msgs/MarkerArray output
     marker_topic: 'skeleton_markers'
     # diagnostic_msgs/DiagnosticArray joint tracking states

@@ -25,7 +25,8 @@ Per sensor frame and body (one message each, all with the same stamp):
   KeyValue per joint (``<snake_joint>``: ``tracked`` | ``inferred`` | ``not_tracked``); the
   header stamp equals the TF stamp (:func:`~finger_synth.sensor.tf_layout.tracking_key_values`).
 - ``<marker_topic>`` (default ``skeleton_markers``, visualization_msgs/MarkerArray): per body
-  a LINE_LIST of bones and a SPHERE_LIST of joints (inferred joints orange), lifetime 0.25 s.
+  a LINE_LIST of bones and a SPHERE_LIST of joints (inferred joints orange), lifetime 0.3 s,
+  at most ``marker_rate`` times a second.
 
 Once, on ``/tf_static`` (transient local, depth 1, one message): the sensor mount
 ``<mount_parent_frame> -> <sensor_frame>`` and, for each id k in ``hand_body_ids``, the hand
@@ -89,6 +90,7 @@ PARAMETERS = {
     'max_clock_offset': (0.5, 're-anchor the sensor clock when it is this far from now, s'),
     'max_bodies': (6, 'most bodies published per sensor frame'),
     'publish_markers': (True, 'publish the skeleton MarkerArray'),
+    'marker_rate': (10.0, 'most MarkerArrays per second (RViz needs no more), Hz'),
     'marker_topic': ('skeleton_markers', 'visualization_msgs/MarkerArray output'),
     'tracking_topic': ('body_tracking', 'diagnostic_msgs/DiagnosticArray joint tracking states'),
     'host': (LOOPBACK, "osc/json_stream bind address ('0.0.0.0' to accept a remote host)"),
@@ -115,7 +117,10 @@ TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
-MARKER_LIFETIME = Duration(sec=0, nanosec=250_000_000)
+MARKER_LIFETIME = Duration(sec=0, nanosec=300_000_000)
+# Paced sources are polled this many times per frame period, so that a frame leaves at most
+# a quarter period after it is due.
+POLLS_PER_FRAME = 4
 _BODY_COLOURS = ((0.2, 0.6, 1.0), (0.3, 0.9, 0.3), (1.0, 0.4, 0.4), (0.9, 0.9, 0.2),
                  (0.8, 0.4, 1.0), (0.2, 0.9, 0.9))
 _INFERRED_COLOUR = ColorRGBA(r=1.0, g=0.55, b=0.0, a=1.0)
@@ -194,6 +199,11 @@ class KinectBridge(Node):
         self.clock_map = SensorClock(v['max_clock_offset'])
         self.throttle = WarningThrottle(self.get_logger().warning, v['warn_period'])
         self.frames_published = 0
+        # One TransformStamped per frame name, refilled every sensor frame: building messages
+        # afresh is most of the per-frame cost with six bodies.
+        self._transform_cache = {}
+        self._tracking_cache = {}
+        self._last_markers = None
         self._tf = self.create_publisher(TFMessage, '/tf', TF_QOS)
         self._tf_static = self.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
         self._tracking = self.create_publisher(DiagnosticArray, v['tracking_topic'], 10)
@@ -209,7 +219,10 @@ class KinectBridge(Node):
             self.create_subscription(MarkerArray, v['azure_topic'], self._on_azure,
                                      qos_profile_sensor_data)
         else:
-            self.create_timer(self.source.period, self._on_timer)
+            period = self.source.period
+            if self.values['source'] in ('simulated', 'file'):
+                period /= POLLS_PER_FRAME
+            self.create_timer(period, self._on_timer)
         where = ''
         if v['source'] in ('osc', 'json_stream'):
             host, port = self.source.address
@@ -233,6 +246,8 @@ class KinectBridge(Node):
                                    f'{list(v[name])}')
         if not v['sensor_frame']:
             raise StartupError('parameter sensor_frame is empty')
+        if not v['marker_rate'] > 0:
+            raise StartupError(f"parameter marker_rate must be > 0 Hz, got {v['marker_rate']}")
         if v['max_bodies'] < 1:
             raise StartupError(f"parameter max_bodies must be >= 1, got {v['max_bodies']}")
 
@@ -316,7 +331,12 @@ class KinectBridge(Node):
         if not frames:
             return
         now = self.get_clock().now().nanoseconds * 1e-9
-        markers = MarkerArray()
+        markers = None
+        if self._markers is not None and (
+                self._last_markers is None or not 0.0 <= now - self._last_markers
+                < 1.0 / self.values['marker_rate']):
+            markers = MarkerArray()
+            self._last_markers = now
         per_time = {}
         for frame in frames:
             if len(per_time.setdefault(frame.time, [])) < self.values['max_bodies']:
@@ -329,29 +349,48 @@ class KinectBridge(Node):
                 except Exception as error:  # noqa: B902 - one bad frame must not end the node
                     self.throttle.drop(f'body {frame.body_id}: {type(error).__name__}: '
                                        f'{error}')
-        if self._markers is not None and markers.markers:
+        if markers is not None and markers.markers:
             self._markers.publish(markers)
 
-    def _publish_body(self, frame, stamp, markers: MarkerArray) -> None:
+    def _publish_body(self, frame, stamp, markers: MarkerArray | None) -> None:
         transforms = skeleton_transforms(frame, self.sensor_frame, self.prefix)
         if not transforms:
             return
         self._tf.publish(TFMessage(transforms=[
-            transform_msg(parent, child, t, q, stamp) for parent, child, t, q in transforms]))
-        tracking = DiagnosticArray()
-        tracking.header.stamp = stamp
-        tracking.header.frame_id = self.sensor_frame
+            self._cached_transform(parent, child, t, q, stamp)
+            for parent, child, t, q in transforms]))
         pairs = tracking_key_values(frame)
         inferred = sum(value == 'inferred' for _, value in pairs)
-        tracking.status.append(DiagnosticStatus(
-            level=DiagnosticStatus.OK if inferred == 0 else DiagnosticStatus.WARN,
-            name=f'body_{frame.body_id}', hardware_id=str(frame.body_id),
-            message=f'{len(transforms)} joints on TF, {inferred} inferred',
-            values=[KeyValue(key=k, value=value) for k, value in pairs]))
+        tracking = self._tracking_cache.get(frame.body_id)
+        if tracking is None:
+            tracking = self._tracking_cache[frame.body_id] = DiagnosticArray(status=[
+                DiagnosticStatus(name=f'body_{frame.body_id}', hardware_id=str(frame.body_id),
+                                 values=[KeyValue(key=k, value=v) for k, v in pairs])])
+            tracking.header.frame_id = self.sensor_frame
+        tracking.header.stamp = stamp
+        status = tracking.status[0]
+        status.level = DiagnosticStatus.OK if inferred == 0 else DiagnosticStatus.WARN
+        status.message = f'{len(transforms)} joints on TF, {inferred} inferred'
+        for item, (_, value) in zip(status.values, pairs):
+            item.value = value
         self._tracking.publish(tracking)
         self.frames_published += 1
-        if self._markers is not None:
+        if markers is not None:
             markers.markers.extend(self._body_markers(frame, stamp))
+
+    def _cached_transform(self, parent, child, translation, rotation, stamp):
+        msg = self._transform_cache.get(child)
+        if msg is None or msg.header.frame_id != parent:
+            msg = self._transform_cache[child] = transform_msg(parent, child, translation,
+                                                               rotation, stamp)
+            return msg
+        msg.header.stamp = stamp
+        t = msg.transform.translation
+        t.x, t.y, t.z = float(translation[0]), float(translation[1]), float(translation[2])
+        q = msg.transform.rotation
+        q.x, q.y, q.z, q.w = (float(rotation[0]), float(rotation[1]), float(rotation[2]),
+                              float(rotation[3]))
+        return msg
 
     def _body_markers(self, frame, stamp) -> list:
         bones, joints, states = skeleton_lines(frame)
