@@ -275,3 +275,34 @@ def test_bad_input_and_options_are_refused():
         FingerEstimator(model, smoothing=-1.0)
     with pytest.raises(ValueError, match='not fitted'):
         FingerEstimator(HierarchicalHMM(N_HAND))
+
+
+def test_likelihood_window_averages_the_decision_not_the_output_weights():
+    model = _model()
+    hand, _, _ = _grammar_stream(_chains(), 5, seed=19)
+    instant = FingerEstimator(model, **EXACT).filter_batch(hand)
+    windowed = FingerEstimator(model, likelihood_window=4.0, **EXACT)
+    average_phase = None
+    average_sub = None
+    differing = 0
+    for t, h in enumerate(hand):
+        result = windowed.filter(h)
+        np.testing.assert_allclose(result.phase_posterior, instant.phase_posterior[t])
+        if average_phase is None:
+            average_phase = instant.phase_posterior[t].copy()
+            average_sub = instant.submodel_posterior[t].copy()
+        else:
+            average_phase += 0.25 * (instant.phase_posterior[t] - average_phase)
+            average_sub += 0.25 * (instant.submodel_posterior[t] - average_sub)
+        assert result.phase == int(np.argmax(average_phase))
+        in_phase = np.flatnonzero(model.submodel_phase_ == result.phase)
+        assert result.submodel == in_phase[np.argmax(average_sub[in_phase])]
+        if result.phase == instant.phase[t]:
+            # Same decision, same states: the weights are this frame's alphas, not averages.
+            np.testing.assert_allclose(result.fingers, instant.fingers[t], atol=1e-12)
+        else:
+            differing += 1
+    # The window does change decisions on this stream (so the checks above bite).
+    assert differing > 0
+    with pytest.raises(ValueError, match='likelihood_window'):
+        FingerEstimator(model, likelihood_window=0.5)

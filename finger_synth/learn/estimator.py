@@ -121,7 +121,8 @@ class FingerEstimator:
     """Frame-by-frame finger synthesis from hand features with a fitted HierarchicalHMM."""
 
     def __init__(self, hhmm, output='likeliest', regression=True, smoothing=2.0,
-                 prune_threshold=1e-100, output_threshold=1e-6, max_gap=15):
+                 prune_threshold=1e-100, output_threshold=1e-6, max_gap=15,
+                 likelihood_window=1.0):
         """
         Configure the estimator.
 
@@ -143,11 +144,17 @@ class FingerEstimator:
             (0: exact).
         max_gap
             consecutive missing frames after which the recursion restarts.
+        likelihood_window
+            time constant in frames of the exponential average of the phase and sub-model
+            posteriors that picks the likeliest phase and sub-model (1: this frame's, as the
+            paper); the finger weights are always this frame's alphas.
 
         """
         hhmm._check_fitted()
         if output not in OUTPUT_MODES:
             raise ValueError(f'output must be one of {OUTPUT_MODES}, got {output!r}')
+        if likelihood_window < 1:
+            raise ValueError(f'likelihood_window must be >= 1, got {likelihood_window}')
         if smoothing < 0 or prune_threshold < 0 or output_threshold < 0 or max_gap < 0:
             raise ValueError('smoothing, prune_threshold, output_threshold and max_gap must '
                              'be >= 0')
@@ -158,6 +165,7 @@ class FingerEstimator:
         self.prune_threshold = float(prune_threshold)
         self.output_threshold = float(output_threshold)
         self.max_gap = int(max_gap)
+        self.likelihood_window = float(likelihood_window)
         n_hand = int(hhmm.n_hand_features)
         self._n_hand = n_hand
         self._plain_means = np.ascontiguousarray(hhmm.means_[:, n_hand:])
@@ -179,6 +187,8 @@ class FingerEstimator:
         self._offset = None
         self._since_switch = 0
         self._reentry = False
+        self._decision_phase = None
+        self._decision_submodel = None
 
     @property
     def posterior(self):
@@ -236,6 +246,8 @@ class FingerEstimator:
         self._reentry = True
         if self._alpha is not None and self._gap > self.max_gap:
             self._alpha = None
+            self._decision_phase = None
+            self._decision_submodel = None
         elif self._alpha is not None:
             predicted = self.hhmm.predict_step(self._alpha)
             self._alpha = predicted / predicted.sum()
@@ -249,11 +261,13 @@ class FingerEstimator:
         phase_posterior = np.bincount(hhmm.state_phase_[active], mass, minlength=N_PHASES)
         submodel_posterior = np.bincount(hhmm.state_submodel_[active], mass,
                                          minlength=hhmm.n_submodels_)
-        phase = int(phase_posterior.argmax())
+        phase_score, submodel_score = self._decision_scores(phase_posterior,
+                                                            submodel_posterior, valid)
+        phase = int(phase_score.argmax())
         candidates = self._phase_submodels[phase]
         if candidates.size == 0:
             candidates = self._all_submodels
-        submodel = int(candidates[submodel_posterior[candidates].argmax()])
+        submodel = int(candidates[submodel_score[candidates].argmax()])
         first = int(hhmm.submodel_start_[submodel])
         stop = first + int(hhmm.submodel_length_[submodel])
         own_mass = alpha[first:stop]
@@ -289,6 +303,21 @@ class FingerEstimator:
             label=str(hhmm.submodel_label_[submodel]), progress=progress,
             log_likelihood=log_likelihood, valid=valid,
             submodel_posterior=submodel_posterior, n_active=int(active.size))
+
+    def _decision_scores(self, phase_posterior, submodel_posterior, valid):
+        """Exponentially averaged posteriors that pick the likeliest phase and sub-model."""
+        if self.likelihood_window <= 1.0:
+            return phase_posterior, submodel_posterior
+        if self._decision_phase is None:
+            if not valid:
+                return phase_posterior, submodel_posterior
+            self._decision_phase = phase_posterior.copy()
+            self._decision_submodel = submodel_posterior.copy()
+        elif valid:
+            rate = 1.0 / self.likelihood_window
+            self._decision_phase += rate * (phase_posterior - self._decision_phase)
+            self._decision_submodel += rate * (submodel_posterior - self._decision_submodel)
+        return self._decision_phase, self._decision_submodel
 
     def _smooth(self, target, switched):
         """Critically damped decay of the output offset after a switch (no added latency)."""
