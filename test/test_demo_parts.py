@@ -15,6 +15,7 @@
 """The demo's parts without ROS: output alignment, stage errors, poses and the renderer."""
 
 import dataclasses
+from types import SimpleNamespace
 
 from finger_synth.demo.animation import AnimationData, AnimationRenderer, render_animation
 from finger_synth.demo.held_out import align_outputs, HeldOutInput
@@ -33,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 def _held_out(n, drop):
     times = np.arange(n) / 30.0
-    frames = [None if k in drop else object() for k in range(n)]
+    frames = [None if k in drop else SimpleNamespace(body_id=1) for k in range(n)]
     return HeldOutInput(None, times, np.arange(n), 0, n, frames)
 
 

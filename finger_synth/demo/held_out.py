@@ -17,8 +17,10 @@ The held-out take as the bridge plays it, the same frames through the core, and 
 
 - :func:`build_input` runs the take's noise-free sensor skeleton through the simulated
   sensor (seeded) and writes it as a skeleton stream file for the bridge's ``file`` source,
-  after a short lead-in (the first frame held still) that lets every process of the graph
-  discover the others before the take starts.
+  after a short lead-in that lets every process of the graph discover the others before the
+  take starts. The lead-in is the take's first frame held still as *another body*
+  (:data:`LEAD_IN_BODY`): the synthesis node warms up on it with estimators of their own, so
+  the take's body starts from a fresh estimator on its first frame, as the core does.
 - :func:`offline_synthesis` feeds the very frames the bridge reads from that file, converted
   by the bridge's TF layout, to :class:`finger_synth.synthesis.synthesizer.FingerSynthesizer`
   (the synthesis node without ROS): it gives the phase and gesture of every frame and a
@@ -43,6 +45,8 @@ RATE = 30.0
 LEAD_IN_S = 2.0
 STAMP_TOLERANCE_NS = 500_000  # the file keeps microseconds; the bridge rounds to ns
 PACING_LEAD_S = 0.015
+TAKE_BODY = 1
+LEAD_IN_BODY = 2
 
 
 @dataclasses.dataclass
@@ -119,9 +123,10 @@ def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
         t = 0.0 if j == 0 else j / RATE - PACING_LEAD_S
         k = j - lead_in
         if k < 0:
-            groups.append([dataclasses.replace(first, time=t)])
+            groups.append([dataclasses.replace(first, time=t, body_id=LEAD_IN_BODY)])
         elif k in kept:
-            groups.append([dataclasses.replace(sensor.frame(kept[k]), time=t)])
+            groups.append([dataclasses.replace(sensor.frame(kept[k]), time=t,
+                                               body_id=TAKE_BODY)])
         else:
             groups.append([])
     write_skeleton_stream(path, groups)
@@ -164,7 +169,7 @@ def offline_synthesis(model, held_out, start_ns=0, config=None, first=0):
 
     Returns
     -------
-    list (S,) of BodyResult or None (no output for that frame).
+    list (S,) of the take body's BodyResult or None (no output for that frame).
 
     """
     synthesizer = FingerSynthesizer(model, config or SynthesisConfig())
@@ -179,7 +184,7 @@ def offline_synthesis(model, held_out, start_ns=0, config=None, first=0):
         step = synthesizer.process(transforms, int(stamp))
         results = step.results or synthesizer.tick(int(stamp) + wait_ns).results
         for result in results:
-            if not result.lost:
+            if not result.lost and result.body_id == TAKE_BODY:
                 by_stamp.setdefault(result.stamp_ns, result)
     return [by_stamp.get(int(s)) for s in stamps]
 
@@ -200,7 +205,7 @@ def align_outputs(stamps_ns, positions, held_out, offline=None):
     Parameters
     ----------
     stamps_ns
-        (R,) int header stamps of the recorded JointStates, in arrival order.
+        (R,) int header stamps of the take body's recorded JointStates, in arrival order.
     positions
         (R, N) their positions (for the tie-break against ``offline``).
     held_out
@@ -214,8 +219,9 @@ def align_outputs(stamps_ns, positions, held_out, offline=None):
 
     """
     stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
-    # Only frames with a body are published: a dropped frame is a gap in the pattern.
-    playable = np.array([j for j, f in enumerate(held_out.frames) if f is not None], dtype=int)
+    # Only the take's frames with a body are published: a dropped frame is a gap.
+    playable = np.array([j for j, f in enumerate(held_out.frames)
+                         if f is not None and f.body_id == TAKE_BODY], dtype=int)
     grid = stream_stamps_ns(held_out.stream_times, 0)[playable]
     if len(stamps_ns) == 0 or len(grid) < 2:
         return np.full(len(stamps_ns), -1, dtype=int), 0

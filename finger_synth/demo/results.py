@@ -26,7 +26,8 @@ bridge -> synthesis -> recorder, two DDS hops and the estimator.
 
 import dataclasses
 
-from finger_synth.demo.held_out import align_outputs, latency_ms, offline_synthesis
+from finger_synth.demo.held_out import (align_outputs, latency_ms, offline_synthesis,
+                                        TAKE_BODY)
 from finger_synth.evaluation.baselines import MeanPoseBaseline
 from finger_synth.evaluation.scoring import (decide_class, error_summary_deg,
                                              estimation_rate, gestures_from_frame_labels,
@@ -114,6 +115,8 @@ def evaluate(take, held_out, records, offline, model, training_takes):
 
     """
     names = joint_names('left') + joint_names('right')
+    # The node names each body's output by its frame_id; the lead-in body is not the take.
+    records = [r for r in records if r.frame_id.rpartition('_')[2] == str(TAKE_BODY)]
     positions = []
     for record in records:
         column = {n: i for i, n in enumerate(record.name)}
