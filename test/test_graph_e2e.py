@@ -16,7 +16,7 @@
 End to end on the real middleware: kinect_bridge (simulated) -> finger_synth_node -> this test.
 
 Three processes over DDS. The model is trained from a two-take synthetic corpus (rep01, rep02);
-the bridge plays 12 s of a third, held-out take (rep03) through the simulated sensor without
+the bridge loops 10 s of a third, held-out take (rep03) through the simulated sensor without
 noise, so that every received frame can be matched to its frame of the take and its ground
 truth fingers. Checked: JointState at the input rate, the URDF's joint names, finite values
 within the URDF's limits, finger error below the mean-pose baseline of the training data, and
@@ -50,8 +50,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[1]
 SIDES = ('left', 'right')
-# Held-out stretch of rep03 at 120 fps: 12 s from second 10 (gestures, not only rest).
-CUT = (1200, 2640)
+# Held-out stretch of rep03 at 120 fps: 10 s from second 10 (gestures, not only rest).
+CUT = (1200, 2400)
 
 
 def cut_take(source: Path, target: Path, start: int, stop: int) -> Path:
@@ -154,27 +154,30 @@ class Listener:
 
 @pytest.fixture(scope='module')
 def run(material, tmp_path_factory):
+    """
+    Run the graph until the node has answered a whole take's worth of frames.
+
+    DDS discovery on a loaded machine can take seconds, so the node may miss the bridge's
+    first frames: the take loops, and the window checked starts at the node's first answer.
+    """
     logs = tmp_path_factory.mktemp('graph_e2e_logs')
     listener = Listener()
     synth = start('finger_synth.nodes.finger_synth_node', logs / 'synth.log',
                   {'model_path': material['model_path']})
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and synth.poll() is None and \
+            listener.node.count_publishers('/finger_joint_states') == 0:
+        time.sleep(0.1)
     bridge = start('finger_synth.nodes.kinect_bridge', logs / 'bridge.log',
                    {'source': 'simulated', 'bvh_path': material['take_path'],
-                    'sim_noise': 'false', 'loop': 'false'})
+                    'sim_noise': 'false', 'loop': 'true'})
     n_frames = len(material['take'])
     try:
-        deadline = time.monotonic() + 60.0
-        quiet_since = None
-        last = (0, 0)
-        while time.monotonic() < deadline:
+        deadline = time.monotonic() + 75.0
+        while time.monotonic() < deadline and synth.poll() is None:
             time.sleep(0.25)
-            counts = listener.counts()
-            if counts[0] >= n_frames and counts[1] >= counts[0]:
+            if listener.counts()[1] >= n_frames + 15:
                 break
-            if counts != last:
-                quiet_since, last = time.monotonic(), counts
-            elif counts[0] and time.monotonic() - quiet_since > 3.0:
-                break  # the take ended and nothing more comes
         alive = synth.poll() is None
         with listener.lock:
             tf, states = list(listener.tf), list(listener.states)
@@ -183,17 +186,20 @@ def run(material, tmp_path_factory):
         stop(bridge)
         stop(synth)
     logs_text = (logs / 'synth.log').read_text() + (logs / 'bridge.log').read_text()
-    assert tf, 'no TF from the bridge:\n' + logs_text
-    return {'tf': tf, 'states': states, 'alive': alive, 'logs': logs_text}
+    assert states, 'no JointState from the node:\n' + logs_text
+    # The window: from the node's first answer to the last TF frame it had time to answer.
+    first = states[0][0]
+    tf_stamps = [stamp for stamp, _ in tf]
+    assert first in tf_stamps, 'the node answered a frame this test did not see'
+    answered = {s[0] for s in states}
+    window = list(tf[tf_stamps.index(first):])
+    while window and window[-1][0] not in answered:
+        window.pop()
+    return {'tf': window, 'states': states, 'alive': alive, 'logs': logs_text}
 
 
 def tracked_states(run):
-    """
-    Return the JointStates of the frames the bridge sent.
-
-    Lost-body fallback frames after the end of the take carry stamps of their own and are
-    left out.
-    """
+    """Return the JointStates of the frames of the window, in arrival order."""
     stamps = {stamp for stamp, _ in run['tf']}
     return [s for s in run['states'] if s[0] in stamps]
 
@@ -242,7 +248,7 @@ def test_finger_error_is_below_the_mean_pose_baseline(run, material):
         if stamp in by_stamp:
             indices.append(take_index(take, transforms))
             outputs.append(by_stamp[stamp][3])
-    assert len(indices) > 0.9 * len(take)
+    assert len(set(indices)) > 0.95 * len(take)  # the whole take
     columns = material['names']['left'] + material['names']['right']
     order = [run['states'][0][2].index(n) for n in columns]
     estimate = np.array(outputs)[:, order]
