@@ -299,6 +299,8 @@ class KinectBridge(Node):
 
     # -- frames ---------------------------------------------------------------------------
     def _on_timer(self) -> None:
+        if not self.context.ok():
+            return  # shutting down: the publishers are gone
         try:
             frames = self.source.poll()
         except Exception as error:  # noqa: B902 - a source fault must not end the node

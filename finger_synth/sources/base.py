@@ -72,7 +72,7 @@ class WarningThrottle:
                 return False
             count, self._since_report, self._last_report = self._since_report, 0, now
         if self.warn is not None:
-            self.warn(f'dropped {count} malformed input(s) since last report; latest: {reason}')
+            self.warn(f'dropped {count} input(s) since the last report; latest: {reason}')
         return True
 
 
