@@ -39,7 +39,7 @@ def add_arguments(parser):
     parser.add_argument('--min-length', type=int, default=None, metavar='FRAMES',
                         help='shortest segment in frames at 30 Hz (default 4)')
     parser.add_argument('--max-clusters', type=int, default=None, metavar='K',
-                        help='largest number of clusters tried per phase (default 12)')
+                        help='largest number of clusters tried per phase (default 24)')
     parser.add_argument('--member-fingers', choices=('own', 'representative'), default=None,
                         help="'representative' trains each state on the representative's "
                              "fingers only (the paper's single output per cluster); "

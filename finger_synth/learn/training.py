@@ -32,7 +32,7 @@ cluster and a fitted :class:`~finger_synth.learn.hhmm.HierarchicalHMM`.
 Defaults that depart from the paper (each a :class:`TrainingParams` field; ``PAPER_PARAMS``
 restores the paper's choices): smoothed position features instead of velocities (sensor
 jitter), the wrist trajectory beside the fingers in the clustering vectors, k raised to
-explain 95 % of the variance, members' own fingers in the state statistics, and full hand
+explain 97 % of the variance, members' own fingers in the state statistics, and full hand
 covariances with a relative floor of 0.5 in the HHMM. Measured on the default corpus (right
 hand, the estimator run on 4 of the training takes, RMS finger error over the mean pose's):
 ``PAPER_PARAMS`` 0.48-0.59 on clean input; these defaults 0.24-0.27 clean and 0.27-0.38
@@ -85,7 +85,8 @@ DEFAULT_HHMM = {'covariance_type': 'full', 'reg_rel': 0.5}
 PAPER_PARAMS = {'feature_groups': ('upper_arm', 'forearm', 'hand', 'shoulder_velocity',
                                    'elbow_velocity', 'wrist_velocity', 'delta_d', 'delta_v'),
                 'feature_smoothing': 0.0, 'cluster_wrist_weight': 0.0, 'min_variance': 0.0,
-                'max_clusters': 12, 'member_fingers': 'representative', 'hhmm': {}}
+                'max_clusters': 12, 'max_cluster_share': 1.0,
+                'member_fingers': 'representative', 'hhmm': {}}
 
 
 class TrainingDataError(ValueError):
@@ -113,6 +114,9 @@ class TrainingParams:
         static threshold) that cuts a segment.
     max_clusters : int
         Largest k tried per phase.
+    max_cluster_share : float
+        Largest k as a share of the phase's segments, but at least 4 (the paper's table 1 has
+        13-15 %); keeps a hand that hardly moves from getting a sub-model per jitter.
     cluster_length : int
         Frames of the aligned, resampled segment vectors k-means sees.
     fallback_variance : float
@@ -148,10 +152,11 @@ class TrainingParams:
     min_length: int = DEFAULT_MIN_LENGTH
     d_prominence: float = 0.02
     v_prominence: float = None
-    max_clusters: int = 16
+    max_clusters: int = 24
+    max_cluster_share: float = 0.25
     cluster_length: int = 16
     fallback_variance: float = 0.8
-    min_variance: float = 0.95
+    min_variance: float = 0.97
     cluster_wrist_weight: float = 3.0
     member_fingers: str = 'own'
     seed: int = 0
@@ -176,6 +181,7 @@ class TrainingParams:
              and self.cluster_length >= 2),
             ('fallback_variance', 0 < self.fallback_variance <= 1),
             ('min_variance', 0 <= self.min_variance <= 1),
+            ('max_cluster_share', 0 < self.max_cluster_share <= 1),
             ('cluster_wrist_weight', np.isfinite(self.cluster_wrist_weight)
              and self.cluster_wrist_weight >= 0),
             ('member_fingers', self.member_fingers in ('own', 'representative')),
@@ -565,8 +571,10 @@ def train_hand(takes, side, spec, params, prepared, progress=False):
     per_phase = []
     for phase in Phase:
         group = [r for r in records if r.phase == int(phase)]
+        k_max = min(params.max_clusters,
+                    max(4, int(np.ceil(params.max_cluster_share * len(group)))))
         result = clustering.cluster_phase([r.wrist for r in group], [r.fingers for r in group],
-                                          max_clusters=params.max_clusters,
+                                          max_clusters=k_max,
                                           length=params.cluster_length, seed=params.seed,
                                           fallback_variance=params.fallback_variance,
                                           wrist_weight=params.cluster_wrist_weight,
