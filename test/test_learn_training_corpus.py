@@ -66,9 +66,9 @@ def test_estimates_reproduce_the_training_takes(corpus_model, corpus_takes):
     # The bounds, RMS finger error as a share of the mean pose's on the same frames (the
     # best constant output; an estimator ignoring the arm scores 1.0 or worse), and the share
     # of labelled frames whose output came from a sub-model of the right class (chance:
-    # 1/8). Measured when this test was written: right 0.23-0.25 and 73-77 %, left (which
-    # moves less, so its fingers vary less) 0.28-0.44; through the simulated sensor, right
-    # 0.31-0.55. The bounds leave room for a retune, none for a pipeline that lost the arm.
+    # 1/8). Measured when this test was written: right 0.21-0.25 and 77-80 %, left (which
+    # moves less, so its fingers vary less) 0.28-0.45; through the simulated sensor, right
+    # 0.29-0.62. The bounds leave room for a retune, none for a pipeline that lost the arm.
     mean_pose = {side: np.concatenate([t.fingers[side] for t in corpus_takes]).mean(axis=0)
                  for side in ('left', 'right')}
     for k, take in enumerate(corpus_takes):

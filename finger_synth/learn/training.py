@@ -35,9 +35,10 @@ jitter), the wrist trajectory beside the fingers in the clustering vectors, k ra
 explain 97 % of the variance, members' own fingers in the state statistics, and full hand
 covariances with a relative floor of 0.5 in the HHMM. Measured on the default corpus (right
 hand, the estimator run on 4 of the training takes, RMS finger error over the mean pose's):
-``PAPER_PARAMS`` 0.48-0.59 on clean input; these defaults 0.24-0.27 clean and 0.27-0.38
+``PAPER_PARAMS`` 0.48-0.59 on clean input; these defaults 0.22-0.26 clean and 0.30-0.35
 through the simulated sensor (the paper's velocity features there: 1.1-1.3, worse than the
-mean pose).
+mean pose); on held-out takes through the sensor (3 leave-one-out folds) 0.29-0.60, with
+76-85 % of the labelled frames output by a sub-model of the right class.
 
 Labels. ``labels.csv`` in a data directory has the header ``file,class,start_frame,end_frame``
 with frames at the BVH's own rate, both ends inclusive (a later row wins a shared frame);
