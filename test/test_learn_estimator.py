@@ -14,12 +14,11 @@
 
 """Online estimator: eq. 9 read-out, normalisation over long inputs, gaps, smoothing."""
 
-import numpy as np
-import pytest
-
 from finger_synth.learn.estimator import FingerEstimator
 from finger_synth.learn.hhmm import (
     HierarchicalHMM, make_synthetic_chains, make_synthetic_hhmm, PAPER_PHASE_TRANSITIONS)
+import numpy as np
+import pytest
 
 N_HAND, N_FINGER = 4, 3
 EXACT = {'prune_threshold': 0.0, 'output_threshold': 0.0, 'smoothing': 0.0}

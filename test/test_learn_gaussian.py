@@ -14,13 +14,12 @@
 
 """Joint Gaussians: regularised fit, conditioning (eq. 5-7), whitening and log-densities."""
 
-import numpy as np
-import pytest
-from scipy.stats import multivariate_normal
-
 from finger_synth.learn.gaussian import (
     cholesky_whitening, condition, conditional_mean, fit_state_gaussians, log_density,
     pooled_variance, regularisation_floor, state_moments)
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
 
 
 def _random_spd(rng, dim):

@@ -14,15 +14,14 @@
 
 """Hierarchical HMM: structure, priors, banded transitions against a dense brute force."""
 
-import numpy as np
-import pytest
-from scipy.stats import multivariate_normal
-
 from finger_synth.learn.estimator import FingerEstimator
 from finger_synth.learn.gaussian import condition
 from finger_synth.learn.hhmm import (
     COVARIANCE_TYPES, HierarchicalHMM, make_synthetic_chains, make_synthetic_hhmm,
     PAPER_PHASE_TRANSITIONS, StateChain)
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
 
 N_HAND, N_FINGER = 3, 2
 PHASES = [0, 1, 1, 2, 3, 4, 0]

@@ -18,13 +18,12 @@ import io
 import json
 import zipfile
 
-from hypothesis import given, HealthCheck, settings, strategies as st
-import numpy as np
-import pytest
-
 from finger_synth.learn.hhmm import make_synthetic_hhmm
 from finger_synth.learn.model import FingerModel
 from finger_synth.learn.model_file import FORMAT_VERSION, load_model, ModelFileError, save_model
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
 
 N_HAND, N_FINGER = 3, 2
 UNPICKLED = []

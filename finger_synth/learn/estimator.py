@@ -50,9 +50,8 @@ the previous output and the new target is carried and decays as a critically dam
 from dataclasses import dataclass
 import math
 
-import numpy as np
-
 from finger_synth.learn.hhmm import N_PHASES
+import numpy as np
 
 OUTPUT_MODES = ('likeliest', 'submodel', 'mixture')
 # (1 + r) exp(-r) < 1e-12 beyond this: the smoothing offset is dropped.

@@ -45,10 +45,9 @@ large models).
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from finger_synth.learn.gaussian import (
     cholesky_whitening, condition, LOG_2PI, regularisation_floor, state_moments)
+import numpy as np
 
 N_PHASES = 5
 PAPER_PHASE_TRANSITIONS = np.array([

@@ -34,10 +34,9 @@ import math
 from pathlib import Path
 import zipfile
 
-import numpy as np
-
 from finger_synth.learn.hhmm import HierarchicalHMM
 from finger_synth.learn.model import FingerModel, SIDES
+import numpy as np
 
 FORMAT = 'finger_synth.model'
 FORMAT_VERSION = 1
