@@ -248,6 +248,9 @@ def test_bad_data_directories_are_refused(tmp_path, corpus):
         training.load_takes([broken])
     with pytest.raises(training.TrainingDataError, match='twice'):
         training.load_takes([corpus, corpus / 'take00.bvh'])
+    # Single files of a labelled directory: their labels are found, the others ignored.
+    (one,) = training.load_takes([corpus / 'take01.bvh'])
+    assert one.name == 'take01' and set(one.labels) == {'', 'wave', 'point', 'fist'}
 
 
 def test_frame_labels_map_source_frames_to_sensor_frames():

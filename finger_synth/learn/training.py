@@ -467,7 +467,8 @@ def load_takes(data_dirs, skeleton=None, fps=30.0, scale=None, progress=False):
         if labels_path is not None and labels_path not in label_tables:
             label_tables[labels_path] = read_labels(labels_path)
     for labels_path, table in label_tables.items():
-        stems = {p.stem for p, lp in files if lp == labels_path}
+        # Against every take beside the file, so that training on some of them works.
+        stems = {p.stem for p in labels_path.parent.iterdir() if p.suffix.lower() == '.bvh'}
         unknown = sorted(set(table) - stems)
         if unknown:
             raise TrainingDataError(f'{labels_path}: labels name takes that are not in the '
