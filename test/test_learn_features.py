@@ -240,3 +240,14 @@ def test_smoothing_tames_sensor_jitter_in_the_differenced_features():
     assert errors[0.6]['forearm.x'] == errors[0.0]['forearm.x']
     with pytest.raises(ValueError, match='smoothing'):
         HandFeatureSpec(smoothing=1.0)
+
+
+def test_camera_and_ros_sensor_frames_give_the_same_features():
+    # The bridge publishes REP 103 frames, training projects to camera space: the root frame
+    # built from the body makes the two agree.
+    skeleton = make_body(40, seed=10)
+    ros = kinect.SensorSkeleton(skeleton.times, kinect.camera_to_ros_positions(
+        skeleton.positions), skeleton.orientations, skeleton.tracking)
+    for side in ('left', 'right'):
+        np.testing.assert_allclose(hand_features(ros, side), hand_features(skeleton, side),
+                                   atol=1e-9)
