@@ -30,7 +30,7 @@ def _random_spd(rng, dim):
 def test_state_moments_match_numpy_per_state():
     rng = np.random.default_rng(0)
     samples = [rng.normal(size=(n, 5)) for n in (1, 3, 7, 12)]
-    counts, means, covariances = state_moments(samples, scratch_elements=60)
+    counts, means, covariances = state_moments(samples)
     assert counts.tolist() == [1, 3, 7, 12]
     for block, mean, cov in zip(samples, means, covariances):
         np.testing.assert_allclose(mean, block.mean(axis=0), atol=1e-12)

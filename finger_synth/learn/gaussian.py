@@ -90,41 +90,52 @@ def _check_samples(samples):
     return arrays, width
 
 
-def state_moments(samples, scratch_elements=1 << 22):
+def state_moments(samples):
     """
     Sample means and (population) covariances of each state, vectorised over states.
+
+    States with the same number of frames are stacked and reduced with one batched matrix
+    product (all states of a chain share their cluster's member count, so there are few).
 
     Parameters
     ----------
     samples
         list of S arrays, each (n_j, D), n_j >= 1, finite.
-    scratch_elements
-        bound on the (rows, D, D) outer-product scratch, in float64
-        elements (the default is 32 MB).
 
     Returns
     -------
     counts (S,) int, means (S, D), covariances (S, D, D) (ddof=0, not regularised).
 
     """
-    arrays, width = _check_samples(samples)
+    arrays, _ = _check_samples(samples)
+    return moments(arrays)
+
+
+def moments(arrays):
+    """
+    Do :func:`state_moments` without validation (for callers that validated already).
+
+    Parameters
+    ----------
+    arrays
+        list of S float64 arrays, each (n_j, D), n_j >= 1, finite.
+
+    Returns
+    -------
+    counts (S,) int, means (S, D), covariances (S, D, D).
+
+    """
+    width = arrays[0].shape[1]
     counts = np.array([a.shape[0] for a in arrays], dtype=np.int64)
-    stacked = np.concatenate(arrays, axis=0)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    means = np.add.reduceat(stacked, starts, axis=0) / counts[:, None]
-    owner = np.repeat(np.arange(len(arrays)), counts)
-    centred = stacked - means[owner]
-    covariances = np.zeros((len(arrays), width, width))
-    chunk_rows = max(1, scratch_elements // (width * width))
-    for lo in range(0, stacked.shape[0], chunk_rows):
-        hi = min(lo + chunk_rows, stacked.shape[0])
-        block = centred[lo:hi]
-        outer = block[:, :, None] * block[:, None, :]
-        # Rows are sorted by state: sum each state's run, then add (a state may straddle chunks).
-        local = owner[lo:hi]
-        run_starts = np.flatnonzero(np.r_[True, local[1:] != local[:-1]])
-        covariances[local[run_starts]] += np.add.reduceat(outer, run_starts, axis=0)
-    covariances /= counts[:, None, None]
+    means = np.empty((len(arrays), width))
+    covariances = np.empty((len(arrays), width, width))
+    for count in np.unique(counts):
+        group = np.flatnonzero(counts == count)
+        stacked = np.stack([np.asarray(arrays[j], dtype=np.float64) for j in group])
+        group_means = stacked.mean(axis=1)
+        centred = stacked - group_means[:, None, :]
+        means[group] = group_means
+        covariances[group] = np.matmul(np.swapaxes(centred, 1, 2), centred) / count
     return counts, means, covariances
 
 

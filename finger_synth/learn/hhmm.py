@@ -46,7 +46,7 @@ large models).
 from dataclasses import dataclass, field
 
 from finger_synth.learn.gaussian import (
-    cholesky_whitening, condition, LOG_2PI, regularisation_floor, state_moments)
+    cholesky_whitening, condition, LOG_2PI, moments, regularisation_floor)
 import numpy as np
 
 N_PHASES = 5
@@ -247,20 +247,25 @@ class HierarchicalHMM:
         n_hand = int(self.n_hand_features)
         lengths = np.array([len(c.samples) for c in chains], dtype=np.int64)
         n_states = int(lengths.sum())
-        # Pooled variance by running sums, so that huge synthetic models need no big concat.
-        total = np.zeros(width)
-        total_sq = np.zeros(width)
+        # Pooled variance merged chain by chain (Chan et al.), so that huge synthetic models
+        # need no concatenation of everything and large offsets lose no precision.
         count = 0
+        mean = np.zeros(width)
+        spread = np.zeros(width)
         for k, chain in enumerate(chains):
-            for j, block in enumerate(chain.samples):
-                block = np.asarray(block, dtype=np.float64)
-                if not np.all(np.isfinite(block)):
-                    raise ValueError(f'chains[{k}].samples[{j}]: contains NaN or infinite '
-                                     'values')
-                total += block.sum(axis=0)
-                total_sq += (block * block).sum(axis=0)
-                count += block.shape[0]
-        variance = np.maximum(total_sq / count - (total / count) ** 2, 0.0)
+            block = np.concatenate([np.asarray(b, dtype=np.float64) for b in chain.samples])
+            if not np.isfinite(block).all():
+                bad = next(j for j, b in enumerate(chain.samples)
+                           if not np.isfinite(np.asarray(b, dtype=np.float64)).all())
+                raise ValueError(f'chains[{k}].samples[{bad}]: contains NaN or infinite values')
+            block_mean = block.mean(axis=0)
+            delta = block_mean - mean
+            merged = count + block.shape[0]
+            spread += ((block - block_mean) ** 2).sum(axis=0) + \
+                delta ** 2 * count * block.shape[0] / merged
+            mean += delta * block.shape[0] / merged
+            count = merged
+        variance = spread / count
         floor = regularisation_floor(variance, self.reg_abs, self.reg_rel)
         if np.any(floor <= 0):
             raise ValueError('regularisation floor is zero on some dimension: set reg_abs > 0')
@@ -291,20 +296,23 @@ class HierarchicalHMM:
             while stop < n_sub and starts[stop] + lengths[stop] - starts[k] <= _FIT_BLOCK_STATES:
                 stop += 1
             samples = [s for chain in chains[k:stop] for s in chain.samples]
-            counts, block_means, block_cov = state_moments(samples)
+            counts, block_means, block_cov = moments(samples)
             lo, hi = int(starts[k]), int(starts[stop - 1] + lengths[stop - 1])
             owner = np.repeat(np.arange(k, stop), lengths[k:stop])
             phases = np.array([int(chains[i].phase) for i in owner])
             means[lo:hi] = block_means
             weighted = block_cov * counts[:, None, None]
-            np.add.at(sub_counts, owner, counts)
-            np.add.at(phase_counts, phases, counts)
+            sub_counts += np.bincount(owner, counts, minlength=n_sub)
+            phase_counts += np.bincount(phases, counts, minlength=N_PHASES)
+            # owner is sorted and each block holds whole chains: one run per chain.
+            run_starts = starts[k:stop] - lo
             if ctype == 'tied':
-                np.add.at(hand_cov, owner, weighted[:, :n_hand, :n_hand])
+                hand_cov[k:stop] += np.add.reduceat(weighted[:, :n_hand, :n_hand], run_starts)
             elif ctype == 'tied_phase':
-                np.add.at(hand_cov, phases, weighted[:, :n_hand, :n_hand])
+                for phase in np.unique(phases):
+                    hand_cov[phase] += weighted[phases == phase, :n_hand, :n_hand].sum(axis=0)
             if gtype == 'submodel':
-                np.add.at(pooled_joint, owner, weighted)
+                pooled_joint[k:stop] += np.add.reduceat(weighted, run_starts)
             block_cov[:, diagonal, diagonal] += floor
             if covariances is not None:
                 covariances[lo:hi] = block_cov
