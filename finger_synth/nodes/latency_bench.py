@@ -110,6 +110,8 @@ class Probe:
         self.processing = []
         self.received = {}
         self.measuring = False
+        self.measure_from_ns = 0
+        self.last_sent_ns = 0
         self.node.create_subscription(JointState, '/finger_joint_states', self._on_state, 100)
         self.node.create_subscription(DiagnosticArray, '/finger_synth/status',
                                       self._on_status, 100)
@@ -119,11 +121,11 @@ class Probe:
 
     def _on_state(self, msg):
         now = time.time_ns()
-        if not self.measuring:
-            return
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        if not self.measuring or not self.measure_from_ns <= stamp <= self.last_sent_ns:
+            return  # an answer to a warm-up frame, or a lost-body fallback frame at the end
         self.latencies.append((now - stamp) * 1e-6)
-        self.received[msg.header.frame_id] = self.received.get(msg.header.frame_id, 0) + 1
+        self.received.setdefault(msg.header.frame_id, []).append(stamp)
 
     def _on_status(self, msg):
         if self.measuring:
@@ -140,20 +142,28 @@ class Probe:
         n_total = n_warm + int(self.seconds * RATE)
         for i in range(n_total):
             if i == n_warm:
+                self.measure_from_ns = time.time_ns()
                 self.measuring = True
                 measure_start = time.perf_counter()
             delay = start + i * period - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
-            for msg in _tf_messages([f[i] for f in self.frames], time.time_ns()):
+            stamp = time.time_ns()
+            for msg in _tf_messages([f[i] for f in self.frames], stamp):
                 self.tf.publish(msg)
-        time.sleep(0.3)  # the last answers
-        self.measuring = False
+            self.last_sent_ns = stamp
         elapsed = time.perf_counter() - measure_start
-        rates = [count / elapsed for count in self.received.values()]
+        sent = n_total - n_warm
+        time.sleep(0.5)  # the last answers
+        self.measuring = False
+        # Output rate on the stamps the node echoes: answered frames per second of input.
+        rates = [(len(s) - 1) / ((max(s) - min(s)) * 1e-9) for s in self.received.values()
+                 if len(s) > 1 and max(s) > min(s)]
+        answered = [len(s) / sent for s in self.received.values()]
         result = {'bodies': self.n_bodies, 'seconds': round(elapsed, 3),
-                  'input_rate_hz': RATE,
+                  'input_rate_hz': round((sent - 1) / elapsed, 3),
                   'output_rate_hz_per_body': float(np.mean(rates)) if rates else 0.0,
+                  'answered_fraction': float(np.mean(answered)) if answered else 0.0,
                   'bodies_seen': len(self.received)}
         result['tf_to_joint_state'] = percentile_summary(self.latencies)
         result['node_processing'] = percentile_summary(self.processing)
@@ -183,13 +193,14 @@ def wait_matched(probe, timeout=30.0) -> bool:
 
 def format_table(results) -> str:
     """Return the results as a plain-text table."""
-    lines = ['bodies  output Hz/body  TF->JointState median / p99 / max (ms)  '
-             'node processing median / p99 (ms)']
+    lines = ['bodies  input Hz  output Hz/body  answered  TF->JointState ms: median    p99'
+             '    max  node ms: median    p99']
     for r in results:
         lat, proc = r['tf_to_joint_state'], r['node_processing']
-        lines.append(f"{r['bodies']:>6}  {r['output_rate_hz_per_body']:>14.2f}  "
-                     f"{lat['median_ms']:>12.2f} / {lat['p99_ms']:6.2f} / {lat['max_ms']:6.2f}"
-                     f"{'':>10}{proc['median_ms']:>8.2f} / {proc['p99_ms']:6.2f}")
+        lines.append(f"{r['bodies']:>6}  {r['input_rate_hz']:>8.2f}  "
+                     f"{r['output_rate_hz_per_body']:>14.2f}  {r['answered_fraction']:>8.1%}  "
+                     f"{lat['median_ms']:>24.2f} {lat['p99_ms']:>6.2f} {lat['max_ms']:>6.2f}  "
+                     f"{proc['median_ms']:>15.2f} {proc['p99_ms']:>6.2f}")
     return '\n'.join(lines)
 
 
