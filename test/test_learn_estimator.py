@@ -305,3 +305,17 @@ def test_likelihood_window_averages_the_decision_not_the_output_weights():
     assert differing > 0
     with pytest.raises(ValueError, match='likelihood_window'):
         FingerEstimator(model, likelihood_window=0.5)
+
+
+def test_input_no_state_can_explain_is_treated_as_missing():
+    model = _model()
+    hand, _, _ = _grammar_stream(_chains(), 2, seed=20)
+    estimator = FingerEstimator(model, **EXACT)
+    for h in hand[:4]:
+        last = estimator.filter(h)
+    before = estimator.posterior
+    result = estimator.filter(np.full(N_HAND, 1e200))
+    assert not result.valid
+    np.testing.assert_array_equal(result.fingers, last.fingers)
+    np.testing.assert_allclose(estimator.posterior, before @ model.dense_transmat(), atol=1e-14)
+    assert np.all(np.isfinite(estimator.posterior))

@@ -31,9 +31,10 @@ Pruning (documented thresholds): a state whose predicted probability is below
 a state whose posterior is below ``output_threshold`` is left out of the finger output, which
 is renormalised over the rest (exact with 0). The mass left out of the output is at most
 ``output_threshold`` times the number of states below it. The default prune threshold is tiny
-(1e-100) on purpose: on the default corpus, thresholds of 1e-30 and above lose hypotheses the
-recursion later needs (the finger error doubled), while 1e-50 and below gave outputs identical
-to the exact recursion and still skip about half the states.
+(1e-100) on purpose: on held-out takes of the default corpus, 1e-20 lost hypotheses the
+recursion later needed (the finger error doubled), 1e-30 still changed the outputs, while 1e-50
+and below gave outputs identical to the exact recursion and still skipped about half the states.
+A frame whose emissions are all zero in floating point (absurd input) is treated as missing.
 
 Missing input: a frame with any NaN/inf feature makes a predict-only step (transition without
 emission); the finger output is held and flagged ``valid=False``. After more than ``max_gap``
@@ -231,6 +232,8 @@ class FingerEstimator:
         # predicted[active] > 0, so the log is finite.
         weights = hhmm.emission_log_likelihood(h, active) + np.log(predicted[active])
         peak = weights.max()
+        if not math.isfinite(peak):
+            return self._missing()
         scaled = np.exp(weights - peak)
         total = scaled.sum()
         alpha = np.zeros(hhmm.n_states_)
