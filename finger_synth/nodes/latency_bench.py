@@ -210,6 +210,8 @@ def main(argv=None) -> int:
     parser.add_argument('--model', help='model file (default: a synthetic 2 x 1200-state one)')
     parser.add_argument('--bodies', type=int, nargs='+', default=[1, 6])
     parser.add_argument('--seconds', type=float, default=10.0, help='measured seconds per run')
+    parser.add_argument('--warmup', type=float, default=2.0,
+                        help='seconds published before measuring (discovery, first frames)')
     parser.add_argument('--json', help='write the results here')
     args = parser.parse_args(argv)
     # Loopback only, and a domain of its own so that other graphs on the machine stay out.
@@ -238,7 +240,7 @@ def main(argv=None) -> int:
                         return 1
                     print(f'latency_bench: {n_bodies} bodies, {args.seconds:g} s ...',
                           file=sys.stderr, flush=True)
-                    results.append(probe.run())
+                    results.append(probe.run(warmup=args.warmup))
                 finally:
                     executor.shutdown()
                     probe.node.destroy_node()

@@ -1,0 +1,62 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The latency benchmark: its statistics, and one short real run over DDS."""
+
+import json
+
+from finger_synth.learn.features import HandFeatureSpec
+from finger_synth.learn.hhmm import make_synthetic_hhmm
+from finger_synth.learn.model import FingerModel
+from finger_synth.learn.model_file import save_model
+from finger_synth.motion.finger_angles import joint_names
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+from finger_synth.nodes.latency_bench import format_table, main, percentile_summary  # noqa
+
+SIDES = ('left', 'right')
+
+
+def test_percentile_summary_matches_numpy():
+    values = np.random.default_rng(3).exponential(5.0, size=1000)
+    summary = percentile_summary(values)
+    assert summary['median_ms'] == pytest.approx(np.median(values))
+    assert summary['p99_ms'] == pytest.approx(np.percentile(values, 99))
+    assert summary['max_ms'] == values.max() and summary['count'] == 1000
+    assert percentile_summary([])['count'] == 0
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
+    spec = HandFeatureSpec()
+    model = FingerModel(
+        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
+               for seed, side in enumerate(SIDES)},
+        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
+    save_model(model, tmp_path / 'm.npz')
+    assert main(['--model', str(tmp_path / 'm.npz'), '--bodies', '2', '--seconds', '2', '--warmup', '0.5',
+                 '--json', str(tmp_path / 'latency.json')]) == 0
+    report = json.loads((tmp_path / 'latency.json').read_text())
+    (result,) = report['results']
+    assert result['bodies'] == 2 and result['bodies_seen'] == 2
+    assert result['answered_fraction'] > 0.9
+    assert result['output_rate_hz_per_body'] == pytest.approx(30.0, rel=0.1)
+    latency = result['tf_to_joint_state']
+    assert 0 < latency['median_ms'] <= latency['p99_ms'] <= latency['max_ms']
+    assert 'TF->JointState' in capsys.readouterr().out
+    assert format_table(report['results']).count('\n') == 1
