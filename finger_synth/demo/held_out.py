@@ -45,6 +45,7 @@ RATE = 30.0
 LEAD_IN_S = 2.0
 STAMP_TOLERANCE_NS = 500_000  # the file keeps microseconds; the bridge rounds to ns
 PACING_LEAD_S = 0.015
+EMPTY_TICKS = 5
 TAKE_BODY = 1
 LEAD_IN_BODY = 2
 
@@ -55,7 +56,7 @@ class HeldOutInput:
     The stream the bridge plays: ``lead_in`` still frames, then the take's sensor frames.
 
     ``stream_times`` (S,) seconds as read back from ``path``; ``frame_index`` (S,) the take's
-    30 Hz frame of each stream frame (-1 for the lead-in); ``frames`` (S,) the SensorFrame
+    30 Hz frame of each stream frame (-1 for the empty ticks and the lead-in); ``frames`` (S,) the SensorFrame
     the bridge reads for each (None where the sensor dropped the frame); ``n_frames`` the
     take's frames (after cropping).
     """
@@ -87,11 +88,17 @@ def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
     """
     Write the take through the simulated sensor as a skeleton stream file.
 
-    Every 30 Hz frame of the take gets a line; a frame the simulated sensor dropped is a line
-    without bodies, so the bridge's playback clock ticks exactly at 30 Hz and its stamps sit
-    within timer jitter of the moment it publishes. Every frame after the first is written
-    :data:`PACING_LEAD_S` early, so that timer jitter never holds one back to the next tick;
-    stamps are therefore that much before publication, and :func:`latency_ms` adds it back.
+    Timing is chosen so that the bridge's stamps are the moments it publishes (to within its
+    timer jitter), which makes ``arrival - stamp`` at the recorder the true latency:
+
+    - every 30 Hz frame gets a line, a frame the simulated sensor dropped a line without
+      bodies, so the bridge's playback timer ticks at exactly 30 Hz;
+    - the file starts with :data:`EMPTY_TICKS` lines without bodies: the bridge's clock
+      anchor (its first published frame) then falls on a steady-state tick, not on the first
+      timer callback, which runs late while the node is still starting;
+    - every frame with a body is written :data:`PACING_LEAD_S` before its tick, so that timer
+      jitter never holds one back to the next tick. The anchor frame carries the same lead,
+      so the lead cancels out of the stamps.
 
     Parameters
     ----------
@@ -104,7 +111,7 @@ def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
     noise
         SensorNoise (None: the Kinect-like defaults).
     lead_in_s
-        seconds of the first frame, held, before the take.
+        seconds of the first frame, held still as body :data:`LEAD_IN_BODY`, before the take.
 
     Returns
     -------
@@ -116,13 +123,15 @@ def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
     times0 = np.asarray(take.skeleton.times, dtype=float)
     kept = dict(zip(np.round((np.asarray(sensor.times) - times0[0]) * RATE).astype(int),
                     range(len(sensor))))
-    lead_in = int(round(lead_in_s * RATE))
+    lead_in = EMPTY_TICKS + int(round(lead_in_s * RATE))
     first = take.skeleton.frame(0)
     groups = []
     for j in range(lead_in + len(take)):
-        t = 0.0 if j == 0 else j / RATE - PACING_LEAD_S
+        t = j / RATE - PACING_LEAD_S
         k = j - lead_in
-        if k < 0:
+        if j < EMPTY_TICKS:
+            groups.append([])
+        elif k < 0:
             groups.append([dataclasses.replace(first, time=t, body_id=LEAD_IN_BODY)])
         elif k in kept:
             groups.append([dataclasses.replace(sensor.frame(kept[k]), time=t,
@@ -139,9 +148,9 @@ def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
 
 
 def latency_ms(receive_ns, stamp_ns):
-    """Return the latency (ms) of outputs from their arrival and stamp (see build_input)."""
+    """Return the latency (ms) of outputs: arrival minus stamp (see build_input)."""
     return (np.asarray(receive_ns, dtype=np.int64) - np.asarray(stamp_ns, dtype=np.int64)
-            ) / 1e6 - PACING_LEAD_S * 1e3
+            ) / 1e6
 
 
 def stream_stamps_ns(stream_times, start_ns):

@@ -20,8 +20,10 @@ estimation result is per labelled gesture (the class holding most per-frame vote
 hands' estimated gesture labels), the finger error is the per-frame RMS over the 40 finger
 joints against the take's own angles, next to the mean-pose baseline of the training takes.
 Latency is the recorder's arrival time minus the JointState's stamp, which is the bridge's
-stamp of the input frame (its clock anchor puts that within a timer tick of publication):
-bridge -> synthesis -> recorder, two DDS hops and the estimator.
+stamp of the input frame; the held-out stream is timed so that this stamp is the moment the
+bridge publishes the frame, to within its timer jitter (see
+:func:`finger_synth.demo.held_out.build_input`): bridge -> synthesis -> recorder, two DDS
+hops and the estimator, what ``ros2 topic delay`` would show at the recorder.
 """
 
 import dataclasses
@@ -36,7 +38,7 @@ from finger_synth.motion.finger_angles import joint_names
 import numpy as np
 
 SIDES = ('left', 'right')
-IDENTICAL_RAD = 1e-6
+IDENTICAL_RAD = 1e-5  # 0.0006 deg: float noise of the JSON and TF round trips
 
 
 @dataclasses.dataclass

@@ -168,7 +168,8 @@ def run_demo(options, runner=None):
     with runner.stage('input', 'playing the held-out take through the simulated sensor'):
         take = crop_take(held, 12.0 if quick else None)
         held_out = build_input(take, out / 'held_out_stream.jsonl', seed=options.seed)
-        kept = sum(f is not None for f in held_out.frames) - held_out.lead_in
+        kept = sum(1 for f, k in zip(held_out.frames, held_out.frame_index)
+                   if k >= 0 and f is not None)
         runner.say(f'{take.name}: {held_out.n_frames} frames ({held_out.n_frames / RATE:.1f} s)'
                    f', {kept} after sensor drops, {held_out.lead_in / RATE:.1f} s lead-in')
     with runner.stage('graph', 'running bridge -> finger_synth_node -> recorder over DDS'):
