@@ -75,11 +75,8 @@ def test_config_file_holds_every_parameter_with_its_default():
     values = data['finger_synth_node']['ros__parameters']
     assert set(values) == set(finger_synth_node.PARAMETERS)
     for name, (default, _) in finger_synth_node.PARAMETERS.items():
-        if isinstance(default, Parameter.Type):
-            assert values[name] == [], name
-        else:
-            # Same value and same YAML type (1 is an integer to ROS, not a double).
-            assert values[name] == default and type(values[name]) is type(default), name
+        # Same value and same YAML type (1 is an integer to ROS, not a double).
+        assert values[name] == default and type(values[name]) is type(default), name
 
 
 def test_every_parameter_is_declared_read_only_with_a_description(context, model_file):

@@ -67,10 +67,11 @@ ESTIMATOR_DEFAULTS = {name: p.default for name, p in
                       inspect.signature(FingerEstimator.__init__).parameters.items()}
 
 # name -> (default, description); launch-file tests read this table. Defaults match
-# config/finger_synth.yaml. A default of Parameter.Type.X declares a parameter without value.
+# config/finger_synth.yaml. An empty list is declared as an integer array without a value
+# (rclpy cannot type an empty list; ROS parameter files give `[]` no type either).
 PARAMETERS = {
     'model_path': ('', 'finger model file (.npz) written by finger_synth train; required'),
-    'body_ids': (Parameter.Type.INTEGER_ARRAY,
+    'body_ids': ([],
                  'bodies to follow; empty or unset: every tracked body'),
     'max_bodies': (6, 'most bodies followed at once (one estimator set each)'),
     'hands': ('both', 'hands to synthesise: ' + ', '.join(sorted(HANDS_CHOICES))),
@@ -175,6 +176,8 @@ class FingerSynthNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         for name, (default, description) in PARAMETERS.items():
+            if default == []:
+                default = Parameter.Type.INTEGER_ARRAY
             self.declare_parameter(name, default, ParameterDescriptor(
                 description=description, read_only=True))
         values = {name: self._value(name) for name in PARAMETERS}
@@ -206,7 +209,7 @@ class FingerSynthNode(Node):
     def _value(self, name):
         parameter = self.get_parameter_or(name)
         if parameter.type_ == Parameter.Type.NOT_SET:
-            return []  # only body_ids is declared without a value
+            return []  # an integer array declared without a value (body_ids)
         return parameter.value
 
     def _load_model(self, path):
