@@ -53,12 +53,13 @@ LEAD_IN_BODY = 2
 @dataclasses.dataclass
 class HeldOutInput:
     """
-    The stream the bridge plays: ``lead_in`` still frames, then the take's sensor frames.
+    The stream the bridge plays: ``lead_in`` lines (empty ticks, then the still lead-in
+    body), then one line per take frame.
 
     ``stream_times`` (S,) seconds as read back from ``path``; ``frame_index`` (S,) the take's
-    30 Hz frame of each stream frame (-1 for the empty ticks and the lead-in); ``frames`` (S,) the SensorFrame
-    the bridge reads for each (None where the sensor dropped the frame); ``n_frames`` the
-    take's frames (after cropping).
+    30 Hz frame of each line (-1 for the lead-in); ``frames`` (S,) the SensorFrame the bridge
+    reads for each (None for a line without a body: an empty tick or a frame the sensor
+    dropped); ``n_frames`` the take's frames (after cropping).
     """
 
     path: Path
