@@ -53,8 +53,9 @@ LEAD_IN_BODY = 2
 @dataclasses.dataclass
 class HeldOutInput:
     """
-    The stream the bridge plays: ``lead_in`` lines (empty ticks, then the still lead-in
-    body), then one line per take frame.
+    The stream the bridge plays: ``lead_in`` lines, then one line per take frame.
+
+    The lead-in is a few empty ticks, then the still lead-in body.
 
     ``stream_times`` (S,) seconds as read back from ``path``; ``frame_index`` (S,) the take's
     30 Hz frame of each line (-1 for the lead-in); ``frames`` (S,) the SensorFrame the bridge
