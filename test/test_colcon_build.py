@@ -79,6 +79,7 @@ def test_installed_console_script_runs(install_space):
     assert result.returncode == 0, result.stderr
     assert '--out' in result.stdout
     # The install space, not the source tree, served the import.
-    probe = subprocess.run([sys.executable, '-c', 'import finger_synth; print(finger_synth.__file__)'],
+    where = 'import finger_synth; print(finger_synth.__file__)'
+    probe = subprocess.run([sys.executable, '-c', where],
                            capture_output=True, text=True, env=env, cwd=install_space, timeout=60)
     assert str(install_space) in probe.stdout, probe.stdout + probe.stderr

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The numerical core never imports rclpy or a ROS message package (only finger_synth.nodes may)."""
+"""The numerical core never imports rclpy or a message package (only finger_synth.nodes may)."""
 
 import ast
 from pathlib import Path

@@ -29,7 +29,7 @@ import pytest
 import rclpy
 import rclpy.executors
 
-PUBLISHER = textwrap.dedent('''
+PUBLISHER = textwrap.dedent("""
     import sys, time
     import rclpy
     from geometry_msgs.msg import TransformStamped
@@ -51,7 +51,7 @@ PUBLISHER = textwrap.dedent('''
         js_pub.publish(JointState(name=['rh_index_pip'], position=[0.5 + i]))
         i += 1
         time.sleep(0.05)
-''')
+""")
 
 
 def test_rmw_is_fast_dds():
