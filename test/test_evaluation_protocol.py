@@ -130,8 +130,8 @@ def test_evaluate_command_writes_report_and_plots(corpus, tmp_path):
     for key in ('estimation_rate', 'classes', 'confusion', 'finger_rmse_deg',
                 'finger_p95_deg', 'jerk_ratio', 'per_take', 'baselines'):
         assert key in data
-    assert set(data['baselines']) == {'paper', 'mean_pose', 'nearest_neighbour',
-                                      'segment_search'}
+    assert set(data['baselines']) == {'finger_synth_unsmoothed', 'paper', 'mean_pose',
+                                      'nearest_neighbour', 'segment_search'}
     for name in ('confusion.png', 'error_over_time.png', 'gesture_angles.png'):
         assert (tmp_path / 'plots' / name).stat().st_size > 10000
     assert main(['evaluate', str(folder), '--protocol', 'bogus', '--report',

@@ -26,8 +26,7 @@ angles on the frames the sensor delivered. Scoring is
 
 Methods (:func:`default_methods`): ``finger_synth`` (our settings, possibly chosen per fold
 by :mod:`finger_synth.evaluation.tuning` on inner folds of the training takes), ``paper``
-(the paper's variant as written: one finger output per cluster from the representative,
-full-covariance states, a = 0.5, equation 9 within the likeliest phase, no smoothing),
+(the paper's variant as written, :data:`PAPER_TRAINING` and :data:`PAPER_ESTIMATOR`),
 ``mean_pose``, ``nearest_neighbour`` and ``segment_search`` (see
 :mod:`finger_synth.evaluation.baselines`).
 """
@@ -46,6 +45,7 @@ from finger_synth.learn.features import HandFeatureStream
 from finger_synth.learn.features import wrist_speed
 from finger_synth.learn.features import wrist_trajectory
 from finger_synth.learn.segmentation import segment
+from finger_synth.learn.training import PAPER_PARAMS
 from finger_synth.learn.training import train_takes
 from finger_synth.learn.training import TrainingParams
 from finger_synth.sensor.simulator import SensorNoise
@@ -54,11 +54,12 @@ import numpy as np
 
 SIDES = {'left': ('left',), 'right': ('right',), 'both': ('left', 'right')}
 
-# The paper's variant, as written: representative's fingers only, full covariance, a = 0.5,
-# exit 0.5, equation 9 over the likeliest phase, no smoothing.
-PAPER_TRAINING = {'member_fingers': 'representative',
-                  'hhmm': {'covariance_type': 'full', 'self_transition': 0.5}}
-PAPER_ESTIMATOR = {'output': 'likeliest', 'smoothing': 0.0}
+# The paper's variant, as written (training.PAPER_PARAMS: its h_t without smoothing,
+# finger-only clustering with k at the elbow, one finger output per cluster from the
+# representative, the HHMM's own defaults a = 0.5), read out by equation 9 over the
+# likeliest phase, no switch smoothing, no likelihood window.
+PAPER_TRAINING = json.loads(json.dumps(PAPER_PARAMS))
+PAPER_ESTIMATOR = {'output': 'likeliest', 'smoothing': 0.0, 'likelihood_window': 1.0}
 # Our settings when no tuning runs (``--tune none``) and the tuner's starting point.
 OURS_TRAINING = {}
 OURS_ESTIMATOR = {}
@@ -298,6 +299,8 @@ class SegmentSearchMethod:
 def default_methods(ours_training=None, ours_estimator=None, tuner=None, baselines_too=True):
     """Return the methods of a full evaluation, ours first."""
     methods = [HHMMMethod('finger_synth', ours_training, ours_estimator, tuner),
+               HHMMMethod('finger_synth_unsmoothed', ours_training,
+                          dict(ours_estimator or {}, smoothing=0.0)),
                HHMMMethod('paper', PAPER_TRAINING, PAPER_ESTIMATOR)]
     if baselines_too:
         methods += [MeanPoseMethod(), NearestNeighbourMethod(), SegmentSearchMethod()]

@@ -118,6 +118,8 @@ class GridTuner:
     :param training_grid: list of TrainingParams override dicts (each needs new models).
     :param runtime_grid: list of runtime setting dicts (estimator options, transitions).
     :param inner_folds: number of inner folds over the outer fold's training takes.
+    :param inner_rounds: how many of those folds are run (1: a single hold-out split of
+        1/inner_folds of the training takes, the cheap default; inner_folds: full CV).
     :param rate_tolerance: settings within this of the best inner rate compete on error.
     :param jerk_weight: degrees of RMS error worth one decade of jerk ratio.
     :param sensor_seed: base seed of the simulated sensor for the inner held-out takes.
@@ -125,12 +127,14 @@ class GridTuner:
     :param progress: callable(str) for progress lines, or None.
     """
 
-    def __init__(self, training_grid, runtime_grid, inner_folds=3, rate_tolerance=0.0,
-                 jerk_weight=2.0, sensor_seed=1000, noise=None, progress=None):
+    def __init__(self, training_grid, runtime_grid, inner_folds=3, inner_rounds=None,
+                 rate_tolerance=0.0, jerk_weight=2.0, sensor_seed=1000, noise=None,
+                 progress=None):
         """Store the grids and the choice rule."""
         self.training_grid = list(training_grid) or [{}]
         self.runtime_grid = list(runtime_grid) or [{}]
         self.inner_folds = inner_folds
+        self.inner_rounds = inner_rounds
         self.rate_tolerance = rate_tolerance
         self.jerk_weight = jerk_weight
         self.sensor_seed = sensor_seed
@@ -141,6 +145,7 @@ class GridTuner:
         """Return (training overrides, estimator settings, info) chosen on ``takes``."""
         classes = sorted({label for take in takes for label in take.labels if label})
         folds = protocol.k_folds(len(takes), self.inner_folds, seed=len(takes))
+        folds = folds[:self.inner_rounds] if self.inner_rounds else folds
         table = np.zeros((len(self.training_grid), len(self.runtime_grid), 3))
         totals = [[scoring.MethodScore(classes, 1 / 30) for _ in self.runtime_grid]
                   for _ in self.training_grid]
@@ -195,10 +200,11 @@ def _merge(into, score):
 # What the default tuner searches (kept small: every training setting costs one model per
 # inner fold, every runtime setting one pass over the inner held-out takes).
 DEFAULT_TRAINING_GRID = [{}]
-DEFAULT_RUNTIME_GRID = {'output': ['likeliest', 'mixture'], 'smoothing': [0.0, 4.0]}
+DEFAULT_RUNTIME_GRID = {'output': ['likeliest', 'submodel'], 'smoothing': [0.0, 2.0]}
 
 
-def default_tuner(inner_folds=3, sensor_seed=1000, noise=None, progress=None):
+def default_tuner(inner_folds=3, inner_rounds=1, sensor_seed=1000, noise=None,
+                  progress=None):
     """Return the :class:`GridTuner` ``evaluate --tune inner`` uses."""
     return GridTuner(DEFAULT_TRAINING_GRID, expand_grid(DEFAULT_RUNTIME_GRID), inner_folds,
-                     sensor_seed=sensor_seed, noise=noise, progress=progress)
+                     inner_rounds, sensor_seed=sensor_seed, noise=noise, progress=progress)
