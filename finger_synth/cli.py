@@ -16,27 +16,15 @@
 The one command-line entry: ``python -m finger_synth <command>``.
 
 Each subcommand lives in its own module under :mod:`finger_synth.commands`, which defines
-``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``. Modules are imported
-lazily so that ``--help`` stays fast and one broken command cannot break the others.
+``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``.
 """
 
 import argparse
 import importlib
 import sys
 
-# name -> module under finger_synth.commands; kept in the order a user meets them.
-COMMANDS = {
-    'corpus': 'corpus',
-    'train': 'train',
-    'evaluate': 'evaluate',
-    'bench': 'bench',
-    'bag': 'bag',
-    'demo': 'demo',
-}
-
-
-def _load(name):
-    return importlib.import_module('finger_synth.commands.' + COMMANDS[name])
+# Module names under finger_synth.commands, in the order a user meets them.
+COMMANDS = ('corpus', 'train', 'evaluate', 'bench', 'bag', 'demo')
 
 
 def build_parser():
@@ -46,12 +34,7 @@ def build_parser():
         description='Real-time finger motion synthesis from tracked arm motion.')
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for name in COMMANDS:
-        try:
-            module = _load(name)
-        except ModuleNotFoundError as error:
-            if error.name != 'finger_synth.commands.' + COMMANDS[name]:
-                raise
-            continue
+        module = importlib.import_module('finger_synth.commands.' + name)
         sub = subparsers.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(sub)
         sub.set_defaults(_run=module.run)
