@@ -40,7 +40,7 @@ def add_arguments(parser):
                         help="'inner': choose our settings per fold by inner cross-validation "
                              "on the training takes (default); 'none': use the defaults")
     parser.add_argument('--inner-folds', type=int, default=3,
-                        help='inner folds over each outer fold\'s training takes (default 3)')
+                        help="inner folds over each outer fold's training takes (default 3)")
     parser.add_argument('--inner-rounds', type=int, default=1,
                         help='how many inner folds to run (default 1: one hold-out split; '
                              'set to --inner-folds for full inner cross-validation)')
@@ -86,7 +86,8 @@ def run(args):
     tuner = None
     if args.tune == 'inner':
         tuner = tuning.default_tuner(
-            inner_folds=args.inner_folds, inner_rounds=args.inner_rounds, sensor_seed=args.sensor_seed + 1000,
+            inner_folds=args.inner_folds, inner_rounds=args.inner_rounds,
+            sensor_seed=args.sensor_seed + 1000,
             progress=(lambda line: print('evaluate: ' + line, file=sys.stderr, flush=True))
             if progress else None)
     methods = protocol.default_methods(protocol.OURS_TRAINING, protocol.OURS_ESTIMATOR,
