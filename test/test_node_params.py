@@ -20,6 +20,7 @@ through an executor (the tf2_ros_py way of testing a ROS layer).
 """
 
 from pathlib import Path
+import time
 
 from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.hhmm import make_synthetic_hhmm
@@ -130,6 +131,54 @@ def test_stamps_and_transforms_convert_exactly():
         resolve_package_uri('package://no_such_package/x.urdf')
 
 
+def tf_message(frame):
+    msg = TFMessage()
+    for parent, child, translation, rotation in skeleton_transforms(frame):
+        t = TransformStamped()
+        ns_to_stamp(int(frame.time * 1e9), t.header.stamp)
+        t.header.frame_id, t.child_frame_id = parent, child
+        (t.transform.translation.x, t.transform.translation.y,
+         t.transform.translation.z) = translation
+        (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+         t.transform.rotation.w) = rotation
+        msg.transforms.append(t)
+    return msg
+
+
+def spin_until(executor, predicate, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not predicate():
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
+
+
+def test_per_body_topics_come_and_go_with_the_body(context, model_file):
+    node = FingerSynthNode(context=context, parameter_overrides=[
+        Parameter('model_path', value=str(model_file)),
+        Parameter('per_body_topics', value=True), Parameter('lost_timeout', value=0.1),
+        Parameter('drop_timeout', value=0.3)])
+    probe = rclpy.create_node('probe', context=context)
+    received = []
+    probe.create_subscription(JointState, '/finger_joint_states/body_3', received.append, 10)
+    publisher = probe.create_publisher(TFMessage, '/tf', 100)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    topic = '/finger_joint_states/body_3'
+    try:
+        assert spin_until(executor, lambda: publisher.get_subscription_count() > 0)
+        publisher.publish(tf_message(waving_frames(1, body_id=3, start_time=50.0)[0]))
+        assert spin_until(executor, lambda: len(received) >= 1)
+        assert received[0].header.frame_id == 'spine_base_3'
+        assert probe.count_publishers(topic) == 1
+        assert spin_until(executor, lambda: probe.count_publishers(topic) == 0)
+        assert 3 not in node.synthesizer.bodies
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
+
+
 def test_one_tf_message_in_one_joint_state_out_in_process(context, model_file):
     node = FingerSynthNode(context=context, parameter_overrides=[
         Parameter('model_path', value=str(model_file))])
@@ -148,17 +197,7 @@ def test_one_tf_message_in_one_joint_state_out_in_process(context, model_file):
                 break
             executor.spin_once(timeout_sec=0.01)
         for frame in frames:
-            msg = TFMessage()
-            for parent, child, translation, rotation in skeleton_transforms(frame):
-                t = TransformStamped()
-                ns_to_stamp(int(frame.time * 1e9), t.header.stamp)
-                t.header.frame_id, t.child_frame_id = parent, child
-                (t.transform.translation.x, t.transform.translation.y,
-                 t.transform.translation.z) = translation
-                (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
-                 t.transform.rotation.w) = rotation
-                msg.transforms.append(t)
-            publisher.publish(msg)
+            publisher.publish(tf_message(frame))
         for _ in range(300):
             if len(received) >= 3:
                 break

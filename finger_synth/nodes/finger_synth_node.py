@@ -313,6 +313,11 @@ class FingerSynthNode(Node):
 
     def _report(self, notice):
         text = f'body {notice.body_id}: {notice.kind.value}: {notice.detail}'
+        if notice.kind is NoticeKind.DROPPED:
+            # Body ids can be arbitrary (Kinect tracking ids): do not keep a topic per id.
+            publisher = self._body_publishers.pop(notice.body_id, None)
+            if publisher is not None:
+                self.destroy_publisher(publisher)
         if notice.kind in _INFO_KINDS:
             self.get_logger().info(text)
         else:
