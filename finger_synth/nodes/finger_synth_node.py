@@ -181,7 +181,8 @@ class FingerSynthNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(
                 description=description, read_only=True))
         values = {name: self._value(name) for name in PARAMETERS}
-        self._values = values
+        if not values['fallback_rate'] > 0:
+            raise StartupError(f"fallback_rate must be > 0 Hz, got {values['fallback_rate']}")
         self.synthesizer = FingerSynthesizer(self._load_model(values['model_path']),
                                              self._config(values))
         self.sensor_frame = values['sensor_frame']
@@ -195,10 +196,7 @@ class FingerSynthNode(Node):
         self._status = self.create_publisher(DiagnosticArray, values['status_topic'], 10)
         # Raw: the bytes are read by tf_cdr, ten times faster than rclpy's deserialisation.
         self.create_subscription(TFMessage, '/tf', self._on_tf, TF_QOS, raw=True)
-        rate = values['fallback_rate']
-        if not rate > 0:
-            raise StartupError(f'fallback_rate must be > 0 Hz, got {rate}')
-        self.create_timer(1.0 / rate, self._on_timer)
+        self.create_timer(1.0 / values['fallback_rate'], self._on_timer)
         self.published = 0
         hands = ', '.join(self.synthesizer.config.sides)
         self.get_logger().info(
@@ -218,7 +216,7 @@ class FingerSynthNode(Node):
                                '`finger_synth train` (-p model_path:=model.npz)')
         try:
             return load_model(path)
-        except (OSError, ValueError) as error:
+        except Exception as error:  # noqa: B902 - whatever the file holds, start-up says why
             raise StartupError(f'cannot load model_path {path!r}: {error}') from None
 
     def _config(self, values) -> SynthesisConfig:
@@ -247,7 +245,7 @@ class FingerSynthNode(Node):
         try:
             from finger_synth.bags.writer import BagRecorder
             return BagRecorder(path)
-        except (ImportError, ValueError) as error:
+        except (ImportError, OSError, ValueError) as error:
             raise StartupError(f'record_bag {path!r}: {error}') from None
 
     # -- callbacks ------------------------------------------------------------------------

@@ -72,7 +72,7 @@ class JointStateRecorder(Node):
             try:
                 from finger_synth.bags.writer import BagRecorder
                 self.bag = BagRecorder(value['record_bag'])
-            except (ImportError, ValueError) as error:
+            except (ImportError, OSError, ValueError) as error:
                 self.log.close()
                 raise StartupError(f"record_bag {value['record_bag']!r}: {error}") from None
         self.done = False
