@@ -39,7 +39,7 @@ def plot_angles(result, path, rate=30.0):
     """
     Write ``path`` (PNG): six finger joints over time, ground truth and synthesized.
 
-    Labelled gestures are shaded, with their class names on the top row.
+    Labelled gestures are shaded, with their class names in the top row of panels.
     """
     figure = Figure(figsize=(11, 6.5), dpi=90)
     FigureCanvasAgg(figure)
@@ -59,8 +59,8 @@ def plot_angles(result, path, rate=30.0):
         axes.tick_params(labelsize=8)
         if n % 3 == 0:
             for true, _, start, end in result.gestures:
-                axes.text((start + end) / 2 / rate, 1.02, true, fontsize=6, ha='center',
-                          va='bottom', transform=axes.get_xaxis_transform(), rotation=20)
+                axes.text((start + end) / 2 / rate, 0.97, true.replace('_', ' '), fontsize=6,
+                          ha='center', va='top', transform=axes.get_xaxis_transform())
     for axes in axes_grid[-1]:
         axes.set_xlabel('time in take (s)', fontsize=8)
     axes_grid[0, 0].legend(fontsize=7, loc='lower left')
