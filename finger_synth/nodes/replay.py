@@ -169,7 +169,7 @@ class ReplayNode(Node):
 
 
 def _parse_args(argv):
-    parser = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='replay', description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', nargs='?', help='rosbag2 directory')
     parser.add_argument('--rate', type=float, help='speed factor (default 1.0)')
     parser.add_argument('--loop', action='store_true', default=None, help='play forever')
