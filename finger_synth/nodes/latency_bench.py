@@ -116,8 +116,10 @@ class Probe:
         self.node.create_subscription(DiagnosticArray, '/finger_synth/status',
                                       self._on_status, 100)
         n_frames = int(RATE * (seconds + 4.0))
-        self.frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
-                       for b in range(n_bodies)]
+        frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
+                  for b in range(n_bodies)]
+        # Built before the run, so that this process spends the run publishing and timing.
+        self.messages = [_tf_messages([body[i] for body in frames], 0) for i in range(n_frames)]
 
     def _on_state(self, msg):
         now = time.time_ns()
@@ -149,7 +151,10 @@ class Probe:
             if delay > 0:
                 time.sleep(delay)
             stamp = time.time_ns()
-            for msg in _tf_messages([f[i] for f in self.frames], stamp):
+            sec, nanosec = divmod(stamp, 10**9)
+            for msg in self.messages[i]:
+                for t in msg.transforms:
+                    t.header.stamp.sec, t.header.stamp.nanosec = sec, nanosec
                 self.tf.publish(msg)
             self.last_sent_ns = stamp
         elapsed = time.perf_counter() - measure_start
