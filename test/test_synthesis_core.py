@@ -153,6 +153,18 @@ def test_assembler_filters_bodies_and_uses_the_prefix():
         FrameAssembler(required_joints=['wrist'])
 
 
+def test_joint_frames_under_another_parent_are_ignored_and_reported(model):
+    frame = waving_frames(1)[0]
+    synth = FingerSynthesizer(model, SynthesisConfig(sensor_frame='camera_link'))
+    step = synth.process(message(frame), stamp_of(frame))
+    assert step.results == []
+    (notice,) = step.notices
+    assert notice.kind is NoticeKind.BAD_INPUT
+    assert "'kinect_sensor' (25)" in notice.detail and "'camera_link'" in notice.detail
+    step = synth.process(message(frame, sensor_frame='camera_link'), stamp_of(frame))
+    assert [r.body_id for r in step.results] == [1] and len(step.notices) == 1
+
+
 def test_assembler_survives_broken_quaternions():
     frame = waving_frames(1)[0]
     broken = [t._replace(rotation=np.zeros(4)) if t.child == 'elbow_right_1' else t

@@ -123,6 +123,8 @@ class FrameAssembler:
         if unknown:
             raise ValueError(f'required_joints: unknown joint names {sorted(unknown)}')
         self.body_ids = frozenset(int(b) for b in body_ids)
+        # parent frame -> how many joint frames came under it instead of sensor_frame
+        self.foreign_parents: dict[str, int] = {}
         # body id -> (stamp_ns, {snake joint: StampedTransform})
         self._pending: dict[int, tuple[int, dict[str, StampedTransform]]] = {}
 
@@ -140,6 +142,12 @@ class FrameAssembler:
                 continue
             joint, body_id = parsed
             if self.body_ids and body_id not in self.body_ids:
+                continue
+            if transform.parent != self.sensor_frame:
+                # A joint frame under another parent: not this bridge's layout (or a wrong
+                # sensor_frame parameter). Counted so that the caller can say so.
+                self.foreign_parents[transform.parent] = \
+                    self.foreign_parents.get(transform.parent, 0) + 1
                 continue
             groups.setdefault((body_id, int(transform.stamp_ns)), {})[joint] = transform
         ready = []

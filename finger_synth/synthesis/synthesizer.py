@@ -160,6 +160,14 @@ class FingerSynthesizer:
         except ValueError as error:
             step.notices.append(Notice(NoticeKind.BAD_INPUT, -1, receive_ns, str(error)))
             return step
+        if self.assembler.foreign_parents:
+            parents = ', '.join(f"'{p}' ({n})" for p, n in
+                                sorted(self.assembler.foreign_parents.items()))
+            self.assembler.foreign_parents.clear()
+            step.notices.append(Notice(NoticeKind.BAD_INPUT, -1, receive_ns,
+                                       f'joint frames under {parents} ignored: the skeleton '
+                                       'is expected under sensor_frame '
+                                       f"'{self.config.sensor_frame}'"))
         for body_id in {f.body_id for f in frames}:
             self._pending_since.pop(body_id, None)
         for frame in frames:
