@@ -310,7 +310,8 @@ class FingerSynthNode(Node):
         return publisher
 
     def _report(self, notice):
-        text = f'body {notice.body_id}: {notice.kind.value}: {notice.detail}'
+        who = f'body {notice.body_id}: ' if notice.body_id >= 0 else ''
+        text = f'{who}{notice.kind.value}: {notice.detail}'
         if notice.kind is NoticeKind.DROPPED:
             # Body ids can be arbitrary (Kinect tracking ids): do not keep a topic per id.
             publisher = self._body_publishers.pop(notice.body_id, None)
