@@ -42,7 +42,7 @@ from finger_synth.synthesis.synthesizer import FingerSynthesizer, SynthesisConfi
 import numpy as np
 
 RATE = 30.0
-LEAD_IN_S = 2.0
+LEAD_IN_S = 3.0
 STAMP_TOLERANCE_NS = 500_000  # the file keeps microseconds; the bridge rounds to ns
 PACING_LEAD_S = 0.015
 EMPTY_TICKS = 5
