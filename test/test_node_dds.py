@@ -220,6 +220,21 @@ def reference(model_file, frames_transforms):
     return np.clip(np.concatenate(columns, axis=1), lower, upper)
 
 
+def answers(harness, body, sent):
+    """
+    Return the JointStates of ``body`` that answer frames in ``sent``, in arrival order.
+
+    Lost-body fallback frames (the test paused longer than lost_timeout) are left out.
+    """
+    stamps = {s[0] for s in sent}
+    return [g for g in harness.received(body) if g[0] in stamps]
+
+
+def seen(harness, body):
+    """Return the status of every frame of ``body`` that was not a lost-body fallback frame."""
+    return [s for s in harness.status(body) if s['lost'] == 'false']
+
+
 def send(harness, frames, edit=None):
     """Publish frames at 30 Hz; ``edit(i, transforms)`` may change a frame's transforms."""
     sent = []
@@ -236,14 +251,14 @@ def test_outputs_equal_the_core_estimator_on_the_same_frames(graph, model_file):
     harness, process, _ = graph
     frames = body_frames(45, body_id=1, seed=1)
     sent = send(harness, frames)
-    assert harness.wait_for(lambda: len(harness.received(1)) >= len(frames))
-    got = harness.received(1)
+    assert harness.wait_for(lambda: len(answers(harness, 1, sent)) >= len(frames))
+    got = answers(harness, 1, sent)
     assert [g[0] for g in got] == [s[0] for s in sent]  # one per input frame, input stamps
     assert all(g[1] == NAMES for g in got)
     np.testing.assert_array_equal(np.array([g[2] for g in got]),
                                   reference(model_file, sent))
-    assert {s['left.mode'] for s in harness.status(1)} == {'tracking'}
-    assert all(float(s['latency_ms']) >= 0 for s in harness.status(1))
+    assert {s['left.mode'] for s in seen(harness, 1)} == {'tracking'}
+    assert all(float(s['latency_ms']) >= 0 for s in seen(harness, 1))
     assert process.poll() is None
 
 
@@ -260,16 +275,16 @@ def test_nan_and_missing_joints_are_held_flagged_and_recovered(graph, model_file
         return transforms
 
     sent = send(harness, frames, damage)
-    assert harness.wait_for(lambda: len(harness.received(2)) >= len(frames))
-    got = harness.received(2)
+    assert harness.wait_for(lambda: len(answers(harness, 2, sent)) >= len(frames))
+    got = answers(harness, 2, sent)
     assert [g[0] for g in got] == [s[0] for s in sent]
     positions = np.array([g[2] for g in got])
     assert np.all(np.isfinite(positions))
-    modes = [s['right.mode'] for s in harness.status(2)]
+    modes = [s['right.mode'] for s in seen(harness, 2)]
     assert modes[:6] == ['tracking'] * 6
     assert modes[6] == 'held' and 'fallback' in modes[6:18]
     assert modes[-1] == 'tracking'
-    assert {s['left.mode'] for s in harness.status(2)} == {'tracking'}
+    assert {s['left.mode'] for s in seen(harness, 2)} == {'tracking'}
     # The held frame repeats the last good right hand.
     np.testing.assert_array_equal(positions[6, 20:], positions[5, 20:])
     assert process.poll() is None
@@ -285,9 +300,9 @@ def test_out_of_order_frames_are_dropped_with_a_warning(graph, model_file):
         harness.publish(transforms, stamp_ns(frames[i]))
         sent.append((stamp_ns(frames[i]), transforms, 3))
     in_order = [s for k, s in enumerate(sent) if k not in (10, 11)]
-    assert harness.wait_for(lambda: len(harness.received(3)) >= len(in_order))
+    assert harness.wait_for(lambda: len(answers(harness, 3, sent)) >= len(in_order))
     time.sleep(0.2)
-    got = harness.received(3)
+    got = answers(harness, 3, sent)
     assert [g[0] for g in got] == [s[0] for s in in_order]
     np.testing.assert_array_equal(np.array([g[2] for g in got]),
                                   reference(model_file, in_order))
@@ -301,8 +316,8 @@ def test_bridge_restart_resets_the_estimator(graph, model_file):
     after = body_frames(15, body_id=4, seed=5, start_time=before[0].time - 30.0)
     send(harness, before)
     sent_after = send(harness, after)
-    assert harness.wait_for(lambda: len(harness.received(4)) >= 30)
-    got = harness.received(4)[15:]
+    assert harness.wait_for(lambda: len(answers(harness, 4, sent_after)) >= 15)
+    got = answers(harness, 4, sent_after)
     assert [g[0] for g in got] == [s[0] for s in sent_after]
     np.testing.assert_array_equal(np.array([g[2] for g in got]),
                                   reference(model_file, sent_after))
@@ -330,8 +345,8 @@ def test_lost_body_eases_to_the_relaxed_pose_and_is_dropped(graph, model_file):
     assert len(harness.received(5)) == count  # dropped: nothing more is published
     # It comes back as a new body with a fresh estimator.
     sent = send(harness, body_frames(10, body_id=5, seed=7))
-    assert harness.wait_for(lambda: len(harness.received(5)) >= count + 10)
-    np.testing.assert_array_equal(np.array([g[2] for g in harness.received(5)[count:]]),
+    assert harness.wait_for(lambda: len(answers(harness, 5, sent)) >= 10)
+    np.testing.assert_array_equal(np.array([g[2] for g in answers(harness, 5, sent)]),
                                   reference(model_file, sent))
     assert process.poll() is None
 
