@@ -65,7 +65,9 @@ def test_summary_numbers_hold_up(demo):
     assert summary['finger_error_rms_deg'] < summary['mean_pose_baseline_rms_deg']
     assert 0.0 <= summary['estimation_rate'] <= 1.0 and summary['gestures']
     assert 0.0 < summary['latency_median_ms'] <= summary['latency_p99_ms']
-    assert summary['identical_to_core_share'] > 0.0
+    # The node is the core over DDS: on frames where both hands track, most outputs are equal
+    # (a stall on a loaded machine can make the node reset where the core did not).
+    assert summary['identical_to_core_tracking_share'] > 0.5
 
 
 def test_demo_bag_holds_input_truth_and_output_on_one_time_base(demo):

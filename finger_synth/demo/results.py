@@ -38,7 +38,7 @@ from finger_synth.motion.finger_angles import joint_names
 import numpy as np
 
 SIDES = ('left', 'right')
-IDENTICAL_RAD = 1e-5  # 0.0006 deg: float noise of the JSON and TF round trips
+IDENTICAL_RAD = np.radians(0.01)  # float noise of the JSON and TF round trips is far below
 
 
 @dataclasses.dataclass
@@ -49,8 +49,9 @@ class DemoResult:
     ``synthesized``/``truth``: side -> (K, 20) radians (synthesized NaN where no output
     arrived); ``phase``/``label``: side -> K strings from the synthesis core on the same
     frames; ``gestures``: list of (true class, estimated class, start, end);
-    ``identical_share`` the share of outputs equal to the core's (a node that stalled on a
-    loaded machine may reset its estimator where the core did not, and differ after that).
+    ``identical_share`` the share of outputs equal to the core's within 0.01 deg,
+    ``identical_tracking_share`` the same over frames where both hands track (held and
+    fallback frames ease over the node's own clock, so they differ a little).
     """
 
     take: str
@@ -69,6 +70,7 @@ class DemoResult:
     baseline_rms_deg: float
     determinism_deg: float
     identical_share: float
+    identical_tracking_share: float
     classes: list
 
     @property
@@ -81,6 +83,11 @@ class DemoResult:
         """99th percentile latency, ms."""
         return (float(np.percentile(self.latency_ms, 99)) if len(self.latency_ms)
                 else float('nan'))
+
+
+def _share(differences):
+    return (float(np.mean(np.asarray(differences) < IDENTICAL_RAD)) if len(differences)
+            else float('nan'))
 
 
 def _forward_fill(values, empty=''):
@@ -140,7 +147,9 @@ def evaluate(take, held_out, records, offline, model, training_takes):
         if j < 0:
             continue
         if offline[j] is not None:
-            determinism.append(np.nanmax(np.abs(positions[r] - offline[j].positions)))
+            tracking = all(h.mode.value == 'tracking' for h in offline[j].hands.values())
+            determinism.append((np.nanmax(np.abs(positions[r] - offline[j].positions)),
+                                tracking))
         k = held_out.frame_index[j]
         if k >= 0:
             synth[k] = positions[r]
@@ -182,9 +191,10 @@ def evaluate(take, held_out, records, offline, model, training_takes):
         truth={'left': truth[:, :20], 'right': truth[:, 20:]},
         phase=phase, label=label, gestures=gestures, estimation_rate=rate_estimated,
         error_rms_deg=rms, error_p95_deg=p95, baseline_rms_deg=baseline_rms,
-        determinism_deg=float(np.degrees(max(determinism))) if determinism else float('nan'),
-        identical_share=(float(np.mean(np.array(determinism) < IDENTICAL_RAD))
-                         if determinism else float('nan')),
+        determinism_deg=(float(np.degrees(max(d for d, _ in determinism))) if determinism
+                         else float('nan')),
+        identical_share=_share([d for d, _ in determinism]),
+        identical_tracking_share=_share([d for d, tracking in determinism if tracking]),
         classes=classes)
 
 
@@ -203,8 +213,9 @@ def summary_text(result, timings, total_s, out_dir):
         f'{result.error_p95_deg:.1f}); mean-pose baseline {result.baseline_rms_deg:.1f} deg',
         f'  latency       median {result.latency_median_ms:.1f} ms, p99 '
         f'{result.latency_p99_ms:.1f} ms (bridge stamp -> recorder, over DDS)',
-        f'  determinism   {100.0 * result.identical_share:.0f} % of frames identical to the '
-        f'synthesis core on the same input (max {result.determinism_deg:.2g} deg apart)',
+        f'  determinism   {100.0 * result.identical_share:.0f} % of frames equal to the core '
+        f'on the same input within 0.01 deg ({100.0 * result.identical_tracking_share:.0f} % '
+        f'of tracking frames), max {result.determinism_deg:.2g} deg apart',
         '  time          ' + ', '.join(f'{name} {seconds:.0f} s'
                                        for name, seconds in timings.items())
         + f'; total {total_s:.0f} s',
@@ -228,5 +239,6 @@ def summary_dict(result, timings, total_s):
         'latency_p99_ms': result.latency_p99_ms,
         'determinism_max_deg': result.determinism_deg,
         'identical_to_core_share': result.identical_share,
+        'identical_to_core_tracking_share': result.identical_tracking_share,
         'stage_seconds': dict(timings), 'total_seconds': total_s,
     }
