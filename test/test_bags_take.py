@@ -151,3 +151,17 @@ def test_bag_command_writes_sqlite3_and_reports_errors(take, tmp_path, capsys):
     assert 'missing.bvh' in capsys.readouterr().err
     assert cli_main(['bag', '--take', str(take), '--out', str(tmp_path / 'b')]) == 1
     assert 'exists' in capsys.readouterr().err
+
+
+def test_a_centimetre_take_is_detected_and_gives_the_same_bag(take, recorded, tmp_path):
+    centimetres = tmp_path / 'take_cm.bvh'
+    write_bvh(read_bvh(take, scale=100.0), centimetres)
+    again = record_take(centimetres, tmp_path / 'cm', seed=4, progress=False)
+    assert again.counts == recorded.counts
+    got = [m.decode() for m in read_bag(again.path, ['/tf'])]
+    want = [m.decode() for m in read_bag(recorded.path, ['/tf'])]
+    for a, b in zip(got, want):
+        ta, tb = a.transforms[5].transform.translation, b.transforms[5].transform.translation
+        np.testing.assert_allclose([ta.x, ta.y, ta.z], [tb.x, tb.y, tb.z], atol=1e-6)
+    for side in ('left', 'right'):
+        np.testing.assert_allclose(again.truth[side], recorded.truth[side], atol=1e-6)

@@ -37,6 +37,7 @@ from finger_synth.bags.markers import skeleton_markers, tracking_status
 from finger_synth.bags.writer import BagRecorder
 from finger_synth.motion.bvh import read_bvh
 from finger_synth.motion.finger_angles import finger_angles, joint_names
+from finger_synth.motion.kinematics import rest_positions
 from finger_synth.motion.mapping import resolve_mapping
 from finger_synth.motion.resample import resample
 from finger_synth.sensor.projection import CameraPose, project_to_sensor
@@ -215,7 +216,14 @@ def write_take_bag(out_dir, sensor, truth_times, truth, storage='mcap',
         return dict(bag.counts)
 
 
-def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
+def detect_scale(skeleton, mapping):
+    """Return 0.01 for a centimetre skeleton (rest arm over 2 units long), else 1.0."""
+    rest, _ = rest_positions(skeleton)
+    arm = np.linalg.norm(rest[mapping.index_of('wrist_r')] - rest[mapping.index_of('shoulder_r')])
+    return 0.01 if arm > 2.0 else 1.0
+
+
+def record_take(bvh_path, out_dir, storage='mcap', scale=None, mapping=None,
                 noise=None, seed=0, camera=CameraPose(), sensor_frame=DEFAULT_SENSOR_FRAME,
                 world_frame='world', mount_xyz=DEFAULT_MOUNT_XYZ, mount_rpy=(0.0, 0.0, 0.0),
                 start_stamp_ns=DEFAULT_START_STAMP_NS, truth_topic=GROUND_TRUTH_TOPIC,
@@ -232,7 +240,7 @@ def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
     storage
         ``'mcap'`` or ``'sqlite3'``.
     scale
-        BVH unit scale (0.01 for centimetre files).
+        BVH unit scale (0.01 for centimetre files; None: detect, as training does).
     mapping
         skeleton mapping spec for ``resolve_mapping`` (None: detect).
     noise
@@ -251,8 +259,12 @@ def record_take(bvh_path, out_dir, storage='mcap', scale=1.0, mapping=None,
     RecordedTake
 
     """
-    motion = read_bvh(bvh_path, scale=scale)
+    motion = read_bvh(bvh_path)
     skeleton_mapping = resolve_mapping(mapping, motion.skeleton)
+    scale = detect_scale(motion.skeleton, skeleton_mapping) if scale is None else scale
+    if scale != 1.0:
+        motion = read_bvh(bvh_path, scale=scale)
+        skeleton_mapping = resolve_mapping(skeleton_mapping.to_dict(), motion.skeleton)
     clean = project_to_sensor(resample(motion, KINECT_RATE), skeleton_mapping, camera)
     sensor = SimulatedSensor(SensorNoise() if noise is None else noise, seed).apply(clean)
     times, truth = ground_truth(motion, skeleton_mapping)

@@ -30,8 +30,8 @@ def add_arguments(parser):
                         help='bag directory to create (must not exist)')
     parser.add_argument('--storage', choices=sorted(STORAGES), default='mcap',
                         help='rosbag2 storage plugin (default: mcap)')
-    parser.add_argument('--scale', type=float, default=1.0,
-                        help='BVH unit scale, e.g. 0.01 for centimetres (default: 1)')
+    parser.add_argument('--scale', type=float, default=None,
+                        help='BVH unit scale, e.g. 0.01 for centimetres (default: detect)')
     parser.add_argument('--mapping', default=None,
                         help="skeleton mapping: preset ('vicon', 'mixamo') or YAML file "
                              '(default: detect)')
