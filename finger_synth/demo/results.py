@@ -219,7 +219,8 @@ def summary_text(result, timings, total_s, out_dir):
         '  time          ' + ', '.join(f'{name} {seconds:.0f} s'
                                        for name, seconds in timings.items())
         + f'; total {total_s:.0f} s',
-        f'  output        {out_dir}',
+        f'  output        {out_dir}: animation.gif, finger_angles.png, latency.png, '
+        'demo_bag/ (ros2 bag play), synthesis_bag/, model.npz, summary.json',
     ]
     return '\n'.join(lines)
 
