@@ -16,9 +16,9 @@
 
 import sys
 
-from finger_synth.bags.reader import bag_info
-from finger_synth.bags.take import DEFAULT_START_STAMP_NS, record_take
-from finger_synth.bags.writer import STORAGES
+# Heavy modules are imported in run(), so that ``--help`` stays fast.
+STORAGES = ('mcap', 'sqlite3')
+DEFAULT_START_STAMP_S = 1_767_225_600.0  # 2026-01-01T00:00:00Z, as finger_synth.bags.take
 
 HELP = 'record a BVH take through the simulated sensor as a rosbag2 (TF, markers, ground truth)'
 
@@ -40,13 +40,15 @@ def add_arguments(parser):
                         help='a perfect sensor: no noise, no dropouts')
     parser.add_argument('--sensor-frame', default='kinect_sensor',
                         help='parent frame of the skeleton frames (default: kinect_sensor)')
-    parser.add_argument('--start-stamp', type=float, default=DEFAULT_START_STAMP_NS / 1e9,
+    parser.add_argument('--start-stamp', type=float, default=DEFAULT_START_STAMP_S,
                         metavar='SECONDS', help='stamp of the first frame (default: '
                         '2026-01-01T00:00:00Z)')
 
 
 def run(args):
     """Record the take; print what the bag holds; return 0, or 1 with a message on error."""
+    from finger_synth.bags.reader import bag_info
+    from finger_synth.bags.take import record_take
     from finger_synth.sensor.simulator import SensorNoise
     try:
         recorded = record_take(
