@@ -71,7 +71,7 @@ def plot_error_over_time(times, errors, gestures, path, title=''):
     :param path: output PNG path.
     :param title: figure title (e.g. the take's name).
     """
-    figure = Figure(figsize=(10, 3.8), dpi=110)
+    figure = Figure(figsize=(10, 4.4), dpi=110)
     axes = figure.add_subplot()
     for k, (label, start, end) in enumerate(gestures):
         axes.axvspan(start, end, color='0.9' if k % 2 else '0.82', zorder=0)
@@ -83,7 +83,8 @@ def plot_error_over_time(times, errors, gestures, path, title=''):
     axes.set_ylabel('finger error, RMS over joints (deg)')
     axes.set_ylim(bottom=0)
     axes.set_xlim(times[0] if len(times) else 0, times[-1] if len(times) else 1)
-    axes.legend(loc='upper right', fontsize=8, ncol=len(errors))
+    axes.legend(loc='upper center', bbox_to_anchor=(0.5, -0.16), fontsize=8,
+                ncol=min(len(errors), 6), frameon=False)
     axes.set_title(title, pad=14)
     figure.tight_layout()
     figure.savefig(path)

@@ -39,17 +39,17 @@ def _number(value, pattern):
 def format_rate_table(report):
     """Return the rate table: every method's rate, RMS and p95 degrees and jerk ratio."""
     header = ('method', 'rate', 'rmse_deg', 'p95_deg', 'jerk_ratio')
-    lines = ['%-18s %9s %9s %9s %11s' % header]
+    lines = ['%-24s %9s %9s %9s %11s' % header]
     for name, figures in _methods(report):
         rate = figures.get('estimation_rate')
-        lines.append('%-18s %9s %9s %9s %11s' % (
+        lines.append('%-24s %9s %9s %9s %11s' % (
             name, _number(rate * 100 if rate is not None else None, '%.1f %%'),
             _number(figures.get('finger_rmse_deg'), '%.2f'),
             _number(figures.get('finger_p95_deg'), '%.2f'),
             _number(figures.get('jerk_ratio'), '%.3g')))
-    lines.append('%-18s %7.1f %%   (paper, section 6.2)'
+    lines.append('%-24s %7.1f %%   (paper, section 6.2)'
                  % ('paper as reported', PAPER_RATE * 100))
-    lines.append('%-18s %7.1f %%   (offline; as the paper reports it)'
+    lines.append('%-24s %7.1f %%   (offline; as the paper reports it)'
                  % ('Joerg et al. 2012', JOERG_RATE * 100))
     return '\n'.join(lines)
 

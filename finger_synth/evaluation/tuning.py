@@ -198,8 +198,14 @@ def _merge(into, score):
 
 
 # What the default tuner searches (kept small: every training setting costs one model per
-# inner fold, every runtime setting one pass over the inner held-out takes).
-DEFAULT_TRAINING_GRID = [{}]
+# inner fold, every runtime setting one pass over the inner held-out takes). The candidates
+# were picked on a development corpus of another seed (7), never on an evaluated one: a
+# heavier wrist trajectory in the clustering vectors, with the training default or a
+# doubled relative variance floor.
+DEFAULT_TRAINING_GRID = [
+    {'cluster_wrist_weight': 6.0},
+    {'cluster_wrist_weight': 6.0, 'hhmm': {'covariance_type': 'full', 'reg_rel': 1.0}},
+]
 DEFAULT_RUNTIME_GRID = {'output': ['likeliest', 'submodel'], 'smoothing': [0.0, 2.0]}
 
 
