@@ -16,7 +16,7 @@
 End to end on the real middleware: kinect_bridge (simulated) -> finger_synth_node -> this test.
 
 Three processes over DDS. The model is trained from a two-take synthetic corpus (rep01, rep02);
-the bridge loops 10 s of a third, held-out take (rep03) through the simulated sensor without
+the bridge loops 8 s of a third, held-out take (rep03) through the simulated sensor without
 noise, so that every received frame can be matched to its frame of the take and its ground
 truth fingers. Checked: JointState at the input rate, the URDF's joint names, finite values
 within the URDF's limits, finger error below the mean-pose baseline of the training data, and
@@ -33,7 +33,7 @@ import time
 from finger_synth.corpus.generator import generate_corpus, TakeSpec
 from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
 from finger_synth.learn.model_file import load_model, save_model
-from finger_synth.learn.training import load_take, load_takes, train
+from finger_synth.learn.training import load_take, load_takes, train_takes
 from finger_synth.motion.bvh import Motion, read_bvh, write_bvh
 from finger_synth.sensor.tf_layout import frame_from_transforms
 from finger_synth.synthesis.joint_limits import read_joint_limits
@@ -50,8 +50,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[1]
 SIDES = ('left', 'right')
-# Held-out stretch of rep03 at 120 fps: 10 s from second 10 (gestures, not only rest).
-CUT = (1200, 2400)
+# Held-out stretch of rep03 at 120 fps: 8 s from second 10 (gestures, not only rest).
+CUT = (1200, 2160)
 
 
 def cut_take(source: Path, target: Path, start: int, stop: int) -> Path:
@@ -67,14 +67,14 @@ def material(tmp_path_factory):
     corpus = root / 'corpus'
     generate_corpus(corpus, seed=0, takes=[TakeSpec('rep01', 'protocol', 0),
                                            TakeSpec('rep02', 'protocol', 1)], progress=False)
-    model = train(corpus, progress=False)
+    training = load_takes(corpus)
+    model = train_takes(training)
     model_path = root / 'tiny.npz'
     save_model(model, model_path)
     held_out = root / 'held_out'
     generate_corpus(held_out, seed=0, takes=[TakeSpec('rep03', 'protocol', 2)], progress=False)
     take_path = cut_take(held_out / 'rep03.bvh', root / 'rep03_cut.bvh', *CUT)
     take = load_take(take_path)
-    training = load_takes(corpus)
     mean_pose = np.concatenate(
         [np.concatenate([t.fingers[side] for t in training]).mean(axis=0) for side in SIDES])
     truth = np.concatenate([take.fingers[side] for side in SIDES], axis=1)

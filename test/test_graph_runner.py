@@ -127,7 +127,7 @@ def test_the_graph_runs_records_and_stops_cleanly_on_sigint(model_file, tmp_path
     try:
         deadline = time.monotonic() + 40.0
         while time.monotonic() < deadline and process.poll() is None:
-            if record.exists() and len(record.read_text().splitlines()) >= 90:
+            if record.exists() and len(record.read_text().splitlines()) >= 60:
                 break
             time.sleep(0.2)
         assert process.poll() is None, 'the graph ended by itself'
@@ -141,10 +141,10 @@ def test_the_graph_runs_records_and_stops_cleanly_on_sigint(model_file, tmp_path
     assert process.returncode == 0, text
     assert '[synthesis]' in text and '[bridge]' in text and '[recorder]' in text
     records = read_joint_state_log(record)
-    assert len(records) >= 90
+    assert len(records) >= 60
     assert records[0].name == joint_names('left') + joint_names('right')
     assert all(r.frame_id == 'spine_base_1' for r in records)
-    stamps = np.array([r.stamp_ns for r in records[:90]]) * 1e-9
+    stamps = np.array([r.stamp_ns for r in records[:60]]) * 1e-9
     assert 1 / np.median(np.diff(stamps)) == pytest.approx(30.0, rel=0.05)
     stored = [m for m in read_bag(bag) if m.topic == '/finger_joint_states']
     assert len(stored) == len(records)

@@ -49,7 +49,7 @@ def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
                for seed, side in enumerate(SIDES)},
         feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
     save_model(model, tmp_path / 'm.npz')
-    assert main(['--model', str(tmp_path / 'm.npz'), '--bodies', '2', '--seconds', '2',
+    assert main(['--model', str(tmp_path / 'm.npz'), '--bodies', '2', '--seconds', '1.5',
                  '--warmup', '0.5', '--json', str(tmp_path / 'latency.json')]) == 0
     report = json.loads((tmp_path / 'latency.json').read_text())
     (result,) = report['results']

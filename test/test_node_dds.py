@@ -393,8 +393,9 @@ def test_record_bag_holds_what_the_node_published(graph, model_file, tmp_path):
                          output_topic='/recorded_finger_joint_states')
     try:
         topic = '/recorded_finger_joint_states'
-        assert harness.wait_for(lambda: harness.node.count_publishers(topic) > 0, 20.0)
-        time.sleep(0.5)
+        # Both nodes must hear the first frame: the module's and this one.
+        assert harness.wait_for(lambda: harness.node.count_publishers(topic) > 0
+                                and harness.tf.get_subscription_count() >= 2, 20.0)
         sent = send(harness, body_frames(10, body_id=8, seed=9))
         assert harness.wait_for(lambda: len(harness.received(8)) >= 10)
         time.sleep(0.3)
