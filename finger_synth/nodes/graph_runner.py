@@ -250,9 +250,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "package's config/)")
     parser.add_argument('--no-bridge', action='store_true',
                         help='do not start the bridge (TF comes from elsewhere, e.g. replay)')
-    for who in ('bridge', 'synth', 'recorder'):
-        parser.add_argument(f'--{who}-param', action='append', default=[], type=check_override,
-                            metavar='NAME:=VALUE', help=f'parameter override for the {who}')
+    for option, node in (('bridge', 'kinect_bridge'), ('synth', 'finger_synth_node'),
+                         ('recorder', 'joint_state_recorder')):
+        parser.add_argument(f'--{option}-param', action='append', default=[],
+                            type=check_override, metavar='NAME:=VALUE',
+                            help=f'parameter override for {node} (repeatable)')
     return parser
 
 

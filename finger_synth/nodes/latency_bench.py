@@ -213,7 +213,8 @@ def main(argv=None) -> int:
     """Run the benchmark; return 0, or 1 when the node does not come up."""
     parser = argparse.ArgumentParser(prog='latency_bench', description=__doc__.split('\n\n')[0])
     parser.add_argument('--model', help='model file (default: a synthetic 2 x 1200-state one)')
-    parser.add_argument('--bodies', type=int, nargs='+', default=[1, 6])
+    parser.add_argument('--bodies', type=int, nargs='+', default=[1, 6],
+                        help='body counts to run, one node start each (default: 1 6)')
     parser.add_argument('--seconds', type=float, default=10.0, help='measured seconds per run')
     parser.add_argument('--warmup', type=float, default=2.0,
                         help='seconds published before measuring (discovery, first frames)')
