@@ -47,6 +47,7 @@ setup(
             'replay = finger_synth.nodes.replay:main',
             'joint_state_recorder = finger_synth.nodes.joint_state_recorder:main',
             'finger_synth_graph = finger_synth.nodes.graph_runner:main',
+            'finger_synth_latency_bench = finger_synth.nodes.latency_bench:main',
             'finger_synth_corpus = finger_synth.cli:corpus_main',
             'finger_synth_train = finger_synth.cli:train_main',
             'finger_synth_evaluate = finger_synth.cli:evaluate_main',
