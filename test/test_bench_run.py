@@ -45,7 +45,8 @@ def test_references_reproduce_the_exact_estimator():
         hhmm, chains = _small_hhmm(covariance_type)
         stream = bench.hand_stream(chains, 3, 30, seed=2)
         stream = stream + np.random.default_rng(3).normal(0, 0.1, stream.shape)
-        exact = FingerEstimator(hhmm, prune_threshold=0.0, output_threshold=0.0)
+        exact = FingerEstimator(hhmm, prune_threshold=0.0, output_threshold=0.0,
+                                smoothing=0.0, likelihood_window=1.0)
         flat = FlatHMM.from_hhmm(hhmm)
         references = [LiteralForwardFilter(flat), HmmlearnForwardFilter(flat)]
         for h in stream:

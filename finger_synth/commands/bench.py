@@ -52,6 +52,11 @@ def add_arguments(parser):
                         help='frames timed per size for each reference (default %(default)s)')
     parser.add_argument('--reference-seconds', type=float, default=15.0,
                         help='time budget per reference and size (default %(default)s)')
+    parser.add_argument('--exact', action='store_true',
+                        help='run finger_synth without pruning (prune_threshold=0, '
+                             'output_threshold=0): the full recursion over every state')
+    parser.add_argument('--no-references', action='store_true',
+                        help='time finger_synth only')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--report', metavar='BENCH.json', help='write the rows as JSON here')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
@@ -70,13 +75,18 @@ def run(args):
     except ValueError as error:
         print('bench: %s' % error, file=sys.stderr)
         return 2
+    if args.no_references:
+        segments, large = [], sorted(set(segments + large))
+    estimator_kwargs = ({'prune_threshold': 0.0, 'output_threshold': 0.0} if args.exact
+                        else None)
     with threadpool_limits(limits=1):
         result = bench.run_bench(
             segments, large, frames_per_segment=args.frames_per_segment,
             n_hand=args.hand_features, n_frames=args.frames,
             reference_frames=args.reference_frames,
             reference_seconds=args.reference_seconds, seed=args.seed,
-            progress=not args.quiet)
+            estimator_kwargs=estimator_kwargs, progress=not args.quiet)
+    result['settings']['estimator'] = estimator_kwargs or 'FingerEstimator defaults'
     print(bench.format_table(result))
     fit = bench.linear_fit(result['rows'])
     if fit is not None:

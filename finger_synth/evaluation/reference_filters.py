@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import math
 import warnings
 
+from hmmlearn.hmm import GaussianHMM
 import numpy as np
 
 N_PHASES = 5
@@ -206,7 +207,6 @@ class HmmlearnForwardFilter:
 
     def __init__(self, flat):
         """Build a full-covariance GaussianHMM over the hand features of ``flat``."""
-        from hmmlearn.hmm import GaussianHMM
         self.flat = flat
         model = GaussianHMM(n_components=flat.n_states, covariance_type='full',
                             init_params='', params='', implementation='log')
