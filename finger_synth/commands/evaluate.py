@@ -36,6 +36,9 @@ def add_arguments(parser):
     parser.add_argument('--hands', choices=('left', 'right', 'both'), default='both')
     parser.add_argument('--sensor-seed', type=int, default=0,
                         help='base seed of the simulated sensor (take i uses seed + i)')
+    parser.add_argument('--sensor-noise', choices=('kinect', 'none'), default='kinect',
+                        help="simulated sensor: 'kinect' (SensorNoise defaults: jitter, drift, "
+                             "inferred/lost joints, dropped frames) or 'none' (perfect)")
     parser.add_argument('--tune', choices=('none', 'inner'), default='inner',
                         help="'inner': choose our settings per fold by inner cross-validation "
                              "on the training takes (default); 'none': use the defaults")
@@ -72,6 +75,7 @@ def run(args):
     from finger_synth.evaluation import report as report_module
     from finger_synth.evaluation import tuning
     from finger_synth.learn.training import load_takes
+    from finger_synth.sensor.simulator import SensorNoise
 
     progress = not args.quiet
     try:
@@ -83,22 +87,24 @@ def run(args):
     if len(takes) < 2:
         print('evaluate: need at least 2 takes, got %d' % len(takes), file=sys.stderr)
         return 2
+    noise = SensorNoise() if args.sensor_noise == 'kinect' else SensorNoise.none()
     tuner = None
     if args.tune == 'inner':
         tuner = tuning.default_tuner(
             inner_folds=args.inner_folds, inner_rounds=args.inner_rounds,
-            sensor_seed=args.sensor_seed + 1000,
+            sensor_seed=args.sensor_seed + 1000, noise=noise,
             progress=(lambda line: print('evaluate: ' + line, file=sys.stderr, flush=True))
             if progress else None)
     methods = protocol.default_methods(protocol.OURS_TRAINING, protocol.OURS_ESTIMATOR,
                                        tuner, baselines_too=not args.no_baselines)
     outputs = {} if args.plots else None
     result = protocol.evaluate(takes, methods, folds, hands=args.hands,
-                               sensor_seed=args.sensor_seed, progress=progress,
+                               sensor_seed=args.sensor_seed, noise=noise, progress=progress,
                                keep_outputs=outputs)
     result['protocol'] = args.protocol
     result['data'] = [str(Path(d)) for d in args.data_dirs]
     result['tune'] = args.tune
+    result['sensor_noise'] = args.sensor_noise
     with open(args.report, 'w') as stream:
         json.dump(result, stream, indent=1)
         stream.write('\n')
