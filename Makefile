@@ -5,11 +5,16 @@
 setup:
 	scripts/setup_env.sh
 
+# TEST_ARGS: extra pytest arguments (e.g. TEST_ARGS='test/test_lint.py -x').
 test:
-	scripts/run_tests.sh
+	scripts/run_tests.sh $(TEST_ARGS)
 
+# DEMO_ARGS: extra demo arguments (e.g. DEMO_ARGS=--quick).
 demo: setup
-	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( ($$$$ % 100) + 101 ))} .venv/bin/python -m finger_synth demo --out out/demo
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( ($$$$ % 100) + 101 ))} .venv/bin/python -m finger_synth demo --out out/demo $(DEMO_ARGS)
+
+lint:
+	scripts/run_tests.sh -m linter
 
 lock: setup
 	.venv/bin/pip freeze | grep -viE '^(tf2[-_]msgs|finger[-_]synth)' > requirements/constraints.txt
