@@ -55,6 +55,12 @@ def add_arguments(parser):
     parser.add_argument('--exact', action='store_true',
                         help='run finger_synth without pruning (prune_threshold=0, '
                              'output_threshold=0): the full recursion over every state')
+    parser.add_argument('--stream', default='realistic',
+                        help='input streams timed for finger_synth, comma-separated: '
+                             '"realistic" (the model\'s own chains, default thresholds) and/or '
+                             '"worst" (every state carries mass on every frame: broad model, '
+                             'input at the centre, exact thresholds); each its own rows '
+                             '(default %(default)s)')
     parser.add_argument('--no-references', action='store_true',
                         help='time finger_synth only')
     parser.add_argument('--seed', type=int, default=0)
@@ -75,6 +81,11 @@ def run(args):
     except ValueError as error:
         print('bench: %s' % error, file=sys.stderr)
         return 2
+    streams = [part.strip() for part in args.stream.split(',') if part.strip()]
+    if not streams or set(streams) - set(bench.STREAMS):
+        print('bench: --stream: expected a comma-separated subset of %s, got %r'
+              % (','.join(bench.STREAMS), args.stream), file=sys.stderr)
+        return 2
     if args.no_references:
         segments, large = [], sorted(set(segments + large))
     estimator_kwargs = ({'prune_threshold': 0.0, 'output_threshold': 0.0} if args.exact
@@ -85,16 +96,19 @@ def run(args):
             n_hand=args.hand_features, n_frames=args.frames,
             reference_frames=args.reference_frames,
             reference_seconds=args.reference_seconds, seed=args.seed,
-            estimator_kwargs=estimator_kwargs, progress=not args.quiet)
+            estimator_kwargs=estimator_kwargs, progress=not args.quiet, streams=streams)
     result['settings']['estimator'] = estimator_kwargs or 'FingerEstimator defaults'
     print(bench.format_table(result))
-    fit = bench.linear_fit(result['rows'])
-    if fit is not None:
-        result['finger_synth_linear_fit'] = {
-            'intercept_ms': fit[0], 'ms_per_1000_states': fit[1] * 1e3,
-            'worst_relative_residual': fit[2]}
-        print('finger_synth median ms ~ %.3f + %.4f per 1000 states (worst residual %.0f %%)'
-              % (fit[0], fit[1] * 1e3, fit[2] * 100))
+    for stream in streams:
+        fit = bench.linear_fit(result['rows'], stream=stream)
+        if fit is None:
+            continue
+        key = ('finger_synth_linear_fit' if stream == 'realistic'
+               else 'finger_synth_%s_linear_fit' % stream)
+        result[key] = {'intercept_ms': fit[0], 'ms_per_1000_states': fit[1] * 1e3,
+                       'worst_relative_residual': fit[2]}
+        print('finger_synth (%s) median ms ~ %.3f + %.4f per 1000 states '
+              '(worst residual %.0f %%)' % (stream, fit[0], fit[1] * 1e3, fit[2] * 100))
     if args.report:
         with open(args.report, 'w') as stream:
             json.dump(result, stream, indent=1)

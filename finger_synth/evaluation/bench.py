@@ -25,6 +25,19 @@ are skipped at a size where their predicted time (from the previous size, linear
 literal loop, quadratic for hmmlearn's dense transitions) would exceed the time budget, or
 where hmmlearn's dense S x S matrix would exceed the memory budget; each skip is listed with
 its reason. Run it on one thread (the command pins BLAS threads with threadpoolctl).
+
+Two input streams (``streams``), each its own rows (column ``stream``):
+
+* ``'realistic'``: the hand stream walks through the model's own chains, as a live performer
+  would; with the default thresholds the beam keeps a fraction of the states
+  (``active_states``, the mean number of states that carry mass per timed frame);
+* ``'worst'``: every state carries mass on every timed frame. The model is fitted on the same
+  chains with ``reg_rel=1`` (each state's variance at least the pooled variance, so every
+  state explains any input near the data centre), the input is the centre of all states' hand
+  means plus seeded noise (0.01), the estimator runs exactly (``prune_threshold=0``,
+  ``output_threshold=0``), and ``frames_per_segment`` frames are untimed so that mass reaches
+  every state first. Shapes, and so the arithmetic per frame, equal the realistic model's.
+  The references' cost does not depend on the input: they run on the realistic stream only.
 """
 
 import sys
@@ -39,17 +52,23 @@ from finger_synth.learn.hhmm import make_synthetic_chains
 import numpy as np
 
 IMPLEMENTATIONS = ('finger_synth', 'literal', 'hmmlearn')
-ROW_KEYS = ('implementation', 'segments', 'states', 'fps', 'median_ms', 'p99_ms', 'train_s')
+STREAMS = ('realistic', 'worst')
+ROW_KEYS = ('implementation', 'stream', 'segments', 'states', 'active_states', 'fps',
+            'median_ms', 'p99_ms', 'train_s')
 _WARMUP_FRAMES = 3
+# Worst-case stream: variance floor relative to the pooled variance, and input noise.
+_WORST_REG_REL = 1.0
+_WORST_NOISE = 0.01
 
 
-def time_per_frame(step, stream, max_seconds=None):
+def time_per_frame(step, stream, max_seconds=None, warmup=_WARMUP_FRAMES):
     """
     Call ``step(h)`` for each row of ``stream`` and time every call.
 
     :param step: callable taking one (H,) hand frame.
-    :param stream: (T, H) hand frames; the first few calls are warm-up and not timed.
+    :param stream: (T, H) hand frames; the first ``warmup`` calls are not timed.
     :param max_seconds: stop early once the timed calls add up to this (at least 5 kept).
+    :param warmup: untimed calls (kept timed when the stream has no 5 frames beyond them).
     :return: (n,) seconds per timed call.
     """
     times = []
@@ -58,7 +77,7 @@ def time_per_frame(step, stream, max_seconds=None):
         start = time.perf_counter()
         step(h)
         elapsed = time.perf_counter() - start
-        if t < _WARMUP_FRAMES and len(stream) > _WARMUP_FRAMES + 5:
+        if t < warmup and len(stream) > warmup + 5:
             continue
         times.append(elapsed)
         spent += elapsed
@@ -67,7 +86,8 @@ def time_per_frame(step, stream, max_seconds=None):
     return np.array(times)
 
 
-def summarise(implementation, segments, states, frame_seconds, train_s):
+def summarise(implementation, segments, states, frame_seconds, train_s, stream='realistic',
+              active_states=None):
     """
     Return one BENCH.json row from per-frame times.
 
@@ -76,13 +96,17 @@ def summarise(implementation, segments, states, frame_seconds, train_s):
     :param states: S frame-states.
     :param frame_seconds: (n,) seconds per frame.
     :param train_s: seconds to build the model for this implementation.
+    :param stream: the input stream, one of :data:`STREAMS`.
+    :param active_states: mean states carrying mass per timed frame (default: all S).
     :return: dict with exactly :data:`ROW_KEYS`.
     """
     frame_seconds = np.asarray(frame_seconds, dtype=float)
     return {
         'implementation': implementation,
+        'stream': stream,
         'segments': int(segments),
         'states': int(states),
+        'active_states': float(states if active_states is None else active_states),
         'fps': float(len(frame_seconds) / frame_seconds.sum()),
         'median_ms': float(np.median(frame_seconds) * 1e3),
         'p99_ms': float(np.percentile(frame_seconds, 99) * 1e3),
@@ -103,6 +127,39 @@ def hand_stream(chains, n_hand, n_frames, seed=0):
         chain = chains[int(rng.integers(len(chains)))]
         frames.append(np.array([s[0, :n_hand] for s in chain.samples]))
     return np.concatenate(frames)[:n_frames]
+
+
+def worst_stream(hhmm, n_frames, seed=0):
+    """
+    Return (n_frames, H) hand frames at the centre of all states' hand means, plus noise.
+
+    With a model whose states all explain the centre (``reg_rel=1``) and an exact estimator,
+    every state carries mass on every frame (see the module docstring).
+    """
+    rng = np.random.default_rng(seed)
+    n_hand = int(hhmm.n_hand_features)
+    centre = hhmm.means_[:, :n_hand].mean(axis=0)
+    return centre + rng.normal(scale=_WORST_NOISE, size=(n_frames, n_hand))
+
+
+def _time_estimator(estimator, stream, warmup):
+    """Time ``estimator.filter`` per frame; return (seconds, mean active states timed)."""
+    active = []
+
+    def step(h):
+        active.append(estimator.filter(h).n_active)
+
+    estimator.reset()
+    seconds = time_per_frame(step, stream, warmup=warmup)
+    return seconds, float(np.mean(active[len(active) - len(seconds):]))
+
+
+def _fit(chains, n_hand, states, n_finger, **hyperparameters):
+    start = time.perf_counter()
+    gain_type = 'state' if states * n_finger * n_hand * 8 < 1 << 30 else 'submodel'
+    hhmm = HierarchicalHMM(n_hand, gain_type=gain_type, store_covariances=False,
+                           **hyperparameters).fit(chains)
+    return hhmm, time.perf_counter() - start
 
 
 class _Budget:
@@ -130,7 +187,7 @@ class _Budget:
 def run_bench(segment_counts, large_segment_counts=(), frames_per_segment=20, n_hand=20,
               n_finger=20, n_frames=300, reference_frames=20, reference_seconds=15.0,
               hmmlearn_max_bytes=512 << 20, seed=0, estimator_kwargs=None,
-              progress=True):
+              progress=True, streams=('realistic',)):
     """
     Measure every implementation at every size.
 
@@ -146,8 +203,12 @@ def run_bench(segment_counts, large_segment_counts=(), frames_per_segment=20, n_
     :param seed: RNG seed of the synthetic model and stream.
     :param estimator_kwargs: passed to FingerEstimator (default: its defaults).
     :param progress: report each size on stderr.
+    :param streams: input streams to time finger_synth on, from :data:`STREAMS`.
     :return: dict ``{'rows': [...], 'skipped': [...], 'settings': {...}}``.
     """
+    unknown = sorted(set(streams) - set(STREAMS))
+    if unknown or not streams:
+        raise ValueError('streams: expected some of %s, got %r' % (STREAMS, list(streams)))
     rows, skipped = [], []
     budgets = {'literal': _Budget(1.0, reference_seconds),
                'hmmlearn': _Budget(2.0, reference_seconds)}
@@ -158,10 +219,24 @@ def run_bench(segment_counts, large_segment_counts=(), frames_per_segment=20, n_
         try:
             chains = make_synthetic_chains(segments, frames_per_segment, n_hand, n_finger,
                                            samples_per_state=4, seed=seed)
+            if 'worst' in streams:
+                # Fitted and timed first, then freed: one large model in memory at a time.
+                start = time.perf_counter()
+                worst, _ = _fit(chains, n_hand, states, n_finger, reg_rel=_WORST_REG_REL)
+                estimator = FingerEstimator(worst, prune_threshold=0.0, output_threshold=0.0)
+                train_s = time.perf_counter() - start
+                warmup = frames_per_segment + _WARMUP_FRAMES
+                stream = worst_stream(worst, n_frames + warmup, seed=seed + 1)
+                seconds, active = _time_estimator(estimator, stream, warmup)
+                del worst, estimator
+                rows.append(summarise('finger_synth', segments, states, seconds, train_s,
+                                      stream='worst', active_states=active))
+                _report(progress, rows[-1])
+            if 'realistic' not in streams:
+                del chains
+                continue
             start = time.perf_counter()
-            gain_type = 'state' if states * n_finger * n_hand * 8 < 1 << 30 else 'submodel'
-            hhmm = HierarchicalHMM(n_hand, gain_type=gain_type,
-                                   store_covariances=False).fit(chains)
+            hhmm, _ = _fit(chains, n_hand, states, n_finger)
             estimator = FingerEstimator(hhmm, **(estimator_kwargs or {}))
             train_s = time.perf_counter() - start
         except MemoryError:
@@ -170,10 +245,11 @@ def run_bench(segment_counts, large_segment_counts=(), frames_per_segment=20, n_
             continue
         stream = hand_stream(chains, n_hand, n_frames + _WARMUP_FRAMES, seed=seed + 1)
         del chains
-        estimator.reset()
-        seconds = time_per_frame(estimator.filter, stream)
-        rows.append(summarise('finger_synth', segments, states, seconds, train_s))
+        seconds, active = _time_estimator(estimator, stream, _WARMUP_FRAMES)
+        rows.append(summarise('finger_synth', segments, states, seconds, train_s,
+                              active_states=active))
         _report(progress, rows[-1])
+        del estimator
         if not with_references:
             continue
         flat = None
@@ -202,7 +278,7 @@ def run_bench(segment_counts, large_segment_counts=(), frames_per_segment=20, n_
     settings = {
         'frames_per_segment': frames_per_segment, 'n_hand': n_hand, 'n_finger': n_finger,
         'frames_timed': n_frames, 'reference_frames': reference_frames,
-        'reference_seconds': reference_seconds, 'seed': seed,
+        'reference_seconds': reference_seconds, 'seed': seed, 'streams': list(streams),
         'timing': 'one filter call per frame, perf_counter, after %d warm-up frames'
                   % _WARMUP_FRAMES,
     }
@@ -216,35 +292,39 @@ def _report(progress, row):
         print('bench: %s at %d segments skipped: %s'
               % (row['implementation'], row['segments'], row['reason']), file=sys.stderr)
     else:
-        print('bench: %-12s %6d segments %8d states %9.1f fps %8.3f ms median'
-              % (row['implementation'], row['segments'], row['states'], row['fps'],
-                 row['median_ms']), file=sys.stderr, flush=True)
+        print('bench: %-12s %-9s %6d segments %8d states %9.1f fps %8.3f ms median'
+              % (row['implementation'], row['stream'], row['segments'], row['states'],
+                 row['fps'], row['median_ms']), file=sys.stderr, flush=True)
 
 
 def format_table(result):
     """Return the bench result as a fixed-width text table (skips listed after it)."""
-    lines = ['%-13s %9s %9s %10s %10s %10s %9s' % (
-        'implementation', 'segments', 'states', 'fps', 'median_ms', 'p99_ms', 'train_s')]
+    lines = ['%-13s %-9s %9s %9s %9s %10s %10s %10s %9s' % (
+        'implementation', 'stream', 'segments', 'states', 'active', 'fps', 'median_ms',
+        'p99_ms', 'train_s')]
     order = {name: i for i, name in enumerate(IMPLEMENTATIONS)}
+    streams = {name: i for i, name in enumerate(STREAMS)}
     for row in sorted(result['rows'], key=lambda r: (order.get(r['implementation'], 9),
+                                                     streams.get(r['stream'], 9),
                                                      r['segments'])):
-        lines.append('%-13s %9d %9d %10.1f %10.3f %10.3f %9.2f' % (
-            row['implementation'], row['segments'], row['states'], row['fps'],
-            row['median_ms'], row['p99_ms'], row['train_s']))
+        lines.append('%-13s %-9s %9d %9d %9.0f %10.1f %10.3f %10.3f %9.2f' % (
+            row['implementation'], row['stream'], row['segments'], row['states'],
+            row['active_states'], row['fps'], row['median_ms'], row['p99_ms'],
+            row['train_s']))
     for skip in result.get('skipped', []):
         lines.append('%-13s %9d   skipped: %s' % (skip['implementation'], skip['segments'],
                                                   skip['reason']))
     return '\n'.join(lines)
 
 
-def linear_fit(rows, implementation='finger_synth'):
+def linear_fit(rows, implementation='finger_synth', stream='realistic'):
     """
-    Fit median_ms = a + b * states over one implementation's rows (least squares).
+    Fit median_ms = a + b * states over one implementation's rows on one stream (least squares).
 
     :return: (a ms, b ms per state, worst relative residual) or None with < 3 rows.
     """
     points = [(r['states'], r['median_ms']) for r in rows
-              if r['implementation'] == implementation]
+              if r['implementation'] == implementation and r.get('stream', 'realistic') == stream]
     if len(points) < 3:
         return None
     states, ms = np.array(points, dtype=float).T

@@ -57,6 +57,9 @@ import numpy as np
 OUTPUT_MODES = ('likeliest', 'submodel', 'mixture')
 # (1 + r) exp(-r) < 1e-12 beyond this: the smoothing offset is dropped.
 _SETTLED_RATIO = 32.0
+# Above this share of states carrying mass, the emissions and read-out run over all states'
+# contiguous arrays (masking the rest) instead of gathering the active rows.
+_DENSE_SHARE = 0.25
 
 
 @dataclass
@@ -159,6 +162,12 @@ class FingerEstimator:
             raise ValueError('smoothing, prune_threshold, output_threshold and max_gap must '
                              'be >= 0')
         self.hhmm = hhmm
+        # The recursion runs on the model with its sub-models sorted by phase (the same model
+        # when trained by ``train``), so that each phase's states are one contiguous block;
+        # indices are mapped back to ``hhmm``'s in every output.
+        self._model, self._submodel_order, self._state_order = hhmm.sorted_by_phase()
+        self._identity_order = self._model is hhmm
+        model = self._model
         self.output = output
         self.regression = bool(regression)
         self.smoothing = float(smoothing)
@@ -168,14 +177,13 @@ class FingerEstimator:
         self.likelihood_window = float(likelihood_window)
         n_hand = int(hhmm.n_hand_features)
         self._n_hand = n_hand
-        self._plain_means = np.ascontiguousarray(hhmm.means_[:, n_hand:])
+        self._plain_means = np.ascontiguousarray(model.means_[:, n_hand:])
         self._rest_fingers = self._plain_means.mean(axis=0)
-        self._phase_submodels = [np.flatnonzero(hhmm.submodel_phase_ == p)
+        self._phase_submodels = [np.flatnonzero(model.submodel_phase_ == p)
                                  for p in range(N_PHASES)]
-        self._all_submodels = np.arange(hhmm.n_submodels_)
-        span = np.maximum(hhmm.submodel_length_ - 1, 1)[hhmm.state_submodel_]
-        self._position = (np.arange(hhmm.n_states_) -
-                          hhmm.submodel_start_[hhmm.state_submodel_]) / span
+        span = np.maximum(model.submodel_length_ - 1, 1)[model.state_submodel_]
+        self._position = (np.arange(model.n_states_) -
+                          model.submodel_start_[model.state_submodel_]) / span
         self.reset()
 
     def reset(self):
@@ -195,7 +203,11 @@ class FingerEstimator:
         """Return the normalised state posterior alpha (S,), or the start distribution."""
         if self._alpha is None:
             return self.hhmm.start_probability()
-        return self._alpha.copy()
+        if self._identity_order:
+            return self._alpha.copy()
+        posterior = np.empty_like(self._alpha)
+        posterior[self._state_order] = self._alpha
+        return posterior
 
     # ------------------------------------------------------------------ per frame
     def filter(self, h):  # noqa: A003 - the name the contract and XMM use
@@ -221,26 +233,42 @@ class FingerEstimator:
             raise ValueError(f'h: expected shape ({self._n_hand},), got {h.shape}')
         if not np.isfinite(h).all():
             return self._missing()
-        hhmm = self.hhmm
+        model = self._model
         if self._alpha is None:
-            predicted = hhmm._start
+            predicted = model._start
         else:
-            predicted = hhmm.predict_step(self._alpha)
-        active = (predicted > self.prune_threshold).nonzero()[0]
-        if active.size == 0:
-            active = (predicted > 0).nonzero()[0]
-        # predicted[active] > 0, so the log is finite.
-        weights = hhmm.emission_log_likelihood(h, active) + np.log(predicted[active])
-        peak = weights.max()
+            predicted = model.predict_step(self._alpha)
+        keep = predicted > self.prune_threshold
+        n_active = int(np.count_nonzero(keep))
+        if n_active == 0:
+            keep = predicted > 0
+            n_active = int(np.count_nonzero(keep))
+        if n_active > _DENSE_SHARE * model.n_states_:
+            # Most states carry mass: contiguous all-state kernels, pruned states masked.
+            with np.errstate(divide='ignore'):
+                weights = np.log(predicted)
+            weights += model.emission_log_likelihood(h)
+            if n_active < model.n_states_:
+                weights[~keep] = -np.inf
+            active = None
+        else:
+            active = keep.nonzero()[0]
+            # predicted[active] > 0, so the log is finite.
+            weights = model.emission_log_likelihood(h, active) + np.log(predicted[active])
+        peak = weights.max() if n_active else -np.inf
         if not math.isfinite(peak):
             return self._missing()
-        scaled = np.exp(weights - peak)
+        scaled = np.exp(weights - peak, out=weights)
         total = scaled.sum()
-        alpha = np.zeros(hhmm.n_states_)
-        alpha[active] = scaled / total
+        if active is None:
+            scaled /= total
+            alpha = scaled
+        else:
+            alpha = np.zeros(model.n_states_)
+            alpha[active] = scaled / total
         self._alpha = alpha
         self._gap = 0
-        return self._read_out(h, active, float(peak + math.log(total)), valid=True)
+        return self._read_out(h, active, n_active, float(peak + math.log(total)), valid=True)
 
     def _missing(self):
         self._gap += 1
@@ -251,60 +279,111 @@ class FingerEstimator:
             self._decision_phase = None
             self._decision_submodel = None
         elif self._alpha is not None:
-            predicted = self.hhmm.predict_step(self._alpha)
+            predicted = self._model.predict_step(self._alpha)
             self._alpha = predicted / predicted.sum()
-        alpha = self._alpha if self._alpha is not None else self.hhmm._start
-        return self._read_out(None, (alpha > 0).nonzero()[0], float('nan'), valid=False)
+        alpha = self._alpha if self._alpha is not None else self._model._start
+        n_active = int(np.count_nonzero(alpha))
+        return self._read_out(None, None, n_active, float('nan'), valid=False)
 
-    def _read_out(self, h, active, log_likelihood, valid):
-        hhmm = self.hhmm
-        alpha = self._alpha if self._alpha is not None else hhmm._start
-        mass = alpha[active]
-        phase_posterior = np.bincount(hhmm.state_phase_[active], mass, minlength=N_PHASES)
-        submodel_posterior = np.bincount(hhmm.state_submodel_[active], mass,
-                                         minlength=hhmm.n_submodels_)
+    def _read_out(self, h, active, n_active, log_likelihood, valid):
+        """Posteriors, decisions and fingers; ``active`` None means alpha is zero elsewhere."""
+        model = self._model
+        alpha = self._alpha if self._alpha is not None else model._start
+        if active is None:
+            submodel_posterior = np.add.reduceat(alpha, model.submodel_start_)
+        else:
+            submodel_posterior = np.bincount(model.state_submodel_[active], alpha[active],
+                                             minlength=model.n_submodels_)
+        phase_posterior = np.bincount(model.submodel_phase_, submodel_posterior,
+                                      minlength=N_PHASES)
         phase_score, submodel_score = self._decision_scores(phase_posterior,
                                                             submodel_posterior, valid)
         phase = int(phase_score.argmax())
         candidates = self._phase_submodels[phase]
-        if candidates.size == 0:
-            candidates = self._all_submodels
-        submodel = int(candidates[submodel_score[candidates].argmax()])
-        first = int(hhmm.submodel_start_[submodel])
-        stop = first + int(hhmm.submodel_length_[submodel])
+        if candidates.size:
+            submodel = int(candidates[submodel_score[candidates].argmax()])
+        else:
+            # Ties broken by the original sub-model order, as without sorting.
+            original = np.empty_like(submodel_score)
+            original[self._submodel_order] = submodel_score
+            submodel = int(np.argsort(self._submodel_order)[int(original.argmax())])
+        first = int(model.submodel_start_[submodel])
+        stop = first + int(model.submodel_length_[submodel])
         own_mass = alpha[first:stop]
         own_total = own_mass.sum()
         progress = float(own_mass @ self._position[first:stop] / own_total) \
             if own_total > 0 else 0.0
 
         if valid:
-            if self.output == 'mixture':
-                chosen = active
-            elif self.output == 'likeliest':
-                chosen = active[hhmm.state_phase_[active] == phase]
+            if active is None:
+                target = self._block_output(h, alpha, phase, first, stop)
             else:
-                chosen = np.arange(first, stop)
-            if self.output_threshold > 0:
-                chosen = chosen[alpha[chosen] >= self.output_threshold]
-            if chosen.size == 0 or alpha[chosen].sum() <= 0:
-                chosen = active
-            weight = alpha[chosen]
-            weight = weight / weight.sum()
-            if self.regression:
-                means = hhmm.conditional_means(h, chosen)
-            else:
-                means = self._plain_means[chosen]
-            target = weight @ means
+                target = self._sparse_output(h, alpha, active, phase, first, stop)
             fingers = self._smooth(target, switched=(submodel != self._last_submodel))
             self._last_submodel = submodel
         else:
             fingers = (self._previous.copy() if self._previous is not None
                        else self._rest_fingers.copy())
+        if not self._identity_order:
+            original = np.empty_like(submodel_posterior)
+            original[self._submodel_order] = submodel_posterior
+            submodel_posterior = original
         return EstimatorOutput(
-            fingers=fingers, phase_posterior=phase_posterior, phase=phase, submodel=submodel,
-            label=str(hhmm.submodel_label_[submodel]), progress=progress,
+            fingers=fingers, phase_posterior=phase_posterior, phase=phase,
+            submodel=int(self._submodel_order[submodel]),
+            label=str(model.submodel_label_[submodel]), progress=progress,
             log_likelihood=log_likelihood, valid=valid,
-            submodel_posterior=submodel_posterior, n_active=int(active.size))
+            submodel_posterior=submodel_posterior, n_active=n_active)
+
+    def _sparse_output(self, h, alpha, active, phase, first, stop):
+        """Eq. 9 over the chosen states among the few ``active`` ones (gathered rows)."""
+        model = self._model
+        if self.output == 'mixture':
+            chosen = active
+        elif self.output == 'likeliest':
+            chosen = active[model.state_phase_[active] == phase]
+        else:
+            chosen = np.arange(first, stop)
+        if self.output_threshold > 0:
+            chosen = chosen[alpha[chosen] >= self.output_threshold]
+        if chosen.size == 0 or alpha[chosen].sum() <= 0:
+            chosen = active
+        weight = alpha[chosen]
+        return weight @ self._state_means(h, chosen) / weight.sum()
+
+    def _block_output(self, h, alpha, phase, first, stop):
+        """
+        Eq. 9 when most states carry mass: the chosen states are one contiguous block.
+
+        alpha is zero off the active states, so weights over the whole block (zero below the
+        output threshold) equal weights over the chosen active states.
+        """
+        model = self._model
+        if self.output == 'mixture':
+            start, end = 0, model.n_states_
+        elif self.output == 'likeliest':
+            start, end = (int(b) for b in model._phase_bounds[phase:phase + 2])
+        else:
+            start, end = first, stop
+        weight = alpha[start:end]
+        if self.output_threshold > 0:
+            weight = np.where(weight >= self.output_threshold, weight, 0.0)
+        total = weight.sum()
+        if end == start or total <= 0:
+            start, weight = 0, alpha
+            total = weight.sum()
+        used = np.flatnonzero(weight)
+        if used.size <= _DENSE_SHARE * weight.shape[0]:
+            return weight[used] @ self._state_means(h, used + start) / total
+        if self.regression:
+            return model.weighted_conditional_mean(h, weight, start) / total
+        return weight @ self._plain_means[start:start + weight.shape[0]] / total
+
+    def _state_means(self, h, states):
+        """(n, F) finger means of some states: conditional (eq. 6) or plain."""
+        if self.regression:
+            return self._model.conditional_means(h, states)
+        return self._plain_means[states]
 
     def _decision_scores(self, phase_posterior, submodel_posterior, valid):
         """Exponentially averaged posteriors that pick the likeliest phase and sub-model."""

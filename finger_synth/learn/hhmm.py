@@ -394,6 +394,7 @@ class HierarchicalHMM:
         self._start[self.submodel_start_] = self.startprob_
 
         self._hand_means = np.ascontiguousarray(self.means_[:, :n_hand])
+        self._hand_centre = self._hand_means.mean(axis=0)
         ctype = self.covariance_type
         cov = self.hand_covariances_
         if ctype == 'diag':
@@ -406,13 +407,40 @@ class HierarchicalHMM:
                 owner = self.state_submodel_
             elif ctype == 'tied_phase':
                 owner = self.state_phase_
-            if ctype != 'full':
+            if ctype == 'full':
+                # W_j (mu_j - c) per state: the all-state emissions become one (S H, H)
+                # matrix-vector product minus this, instead of a batched product per state.
+                self._white_means = np.einsum('sij,sj->si', self._whitening,
+                                              self._hand_means - self._hand_centre)
+            else:
+                # Means whitened about one centre: |W (h - c) - W (mu - c)|^2 keeps its
+                # precision when the features carry a large common offset.
                 self._white_means = np.einsum('sij,sj->si', self._whitening[owner],
-                                              self._hand_means)
+                                              self._hand_means - self._hand_centre)
                 half_log_det = half_log_det[owner]
         self._log_norm = np.ascontiguousarray(-half_log_det - 0.5 * n_hand * LOG_2PI)
+        if ctype in ('tied', 'tied_phase'):
+            # Expanded square |v - m_j|^2 = |v|^2 - 2 m_j.v + |m_j|^2: one matrix-vector
+            # product over the contiguous (S, H) whitened means per frame, no S x H temporary.
+            self._emission_const = self._log_norm - 0.5 * np.einsum(
+                'sh,sh->s', self._white_means, self._white_means)
+        elif ctype == 'diag':
+            # -(h - mu)^2 / (2 var) summed = const + [(mu - c) / var, -1 / (2 var)] . [h - c,
+            # (h - c)^2]: one (S, 2H) product per frame.
+            precision = self._inv_std ** 2
+            centred = self._hand_means - self._hand_centre
+            self._diag_design = np.ascontiguousarray(
+                np.concatenate([centred * precision, -0.5 * precision], axis=1))
+            self._emission_const = self._log_norm - 0.5 * np.einsum(
+                'sh,sh->s', centred * centred, precision)
         self._gain_of_state = (np.arange(self.n_states_) if self.gain_type == 'state'
                                else self.state_submodel_)
+        phases = self.submodel_phase_
+        self.phase_sorted_ = bool(np.all(phases[1:] >= phases[:-1]))
+        # State range of each phase (meaningful when the sub-models are sorted by phase).
+        self._phase_bounds = np.searchsorted(self.state_phase_, np.arange(N_PHASES + 1))
+        lengths = self.submodel_length_
+        self._equal_lengths = bool(np.all(lengths == lengths[0]))
 
     def _entry_matrix(self):
         """(5, K): entry mass into each sub-model's first state per unit of phase exit mass."""
@@ -475,7 +503,7 @@ class HierarchicalHMM:
 
         """
         if states is None:
-            states = np.arange(self.n_states_)
+            return self._all_emissions(h)
         ctype = self.covariance_type
         # np.take gathers rows several times faster than fancy indexing.
         if ctype == 'diag':
@@ -491,17 +519,102 @@ class HierarchicalHMM:
             used = np.flatnonzero(needed)
             if 4 * used.size > self.n_submodels_:
                 # Most sub-models carry mass: one contiguous product beats gathering.
-                projected = (self._whitening_rows @ h).reshape(self.n_submodels_, -1)
+                projected = (self._whitening_rows @ (h - self._hand_centre)).reshape(
+                    self.n_submodels_, -1)
             else:
                 projected = np.empty((self.n_submodels_, h.shape[0]))
-                projected[used] = np.take(self._whitening, used, axis=0) @ h
+                projected[used] = np.take(self._whitening, used, axis=0) @ \
+                    (h - self._hand_centre)
             white = np.take(projected, owner, axis=0)
             white -= np.take(self._white_means, states, axis=0)
         else:
-            projected = self._whitening @ h
+            projected = self._whitening @ (h - self._hand_centre)
             white = np.take(projected, np.take(self.state_phase_, states), axis=0)
             white -= np.take(self._white_means, states, axis=0)
         return np.take(self._log_norm, states) - 0.5 * np.einsum('ij,ij->i', white, white)
+
+    def _all_emissions(self, h):
+        """
+        Hand log-densities of all S states at once (see ``emission_log_likelihood``).
+
+        Cost per frame: 'tied_phase' five H x H whitenings plus one (S, H) matrix-vector
+        product (split per phase when the sub-models are sorted by phase); 'tied' K
+        whitenings plus one dot of H per state; 'diag' one (S, 2H) product; 'full' one
+        H x H product per state (S x H x H multiply-adds, the dearest by a factor H).
+        """
+        ctype = self.covariance_type
+        centred = h - self._hand_centre
+        if ctype == 'full':
+            white = (self._whitening_rows @ centred).reshape(self.n_states_, -1)
+            white -= self._white_means
+            return self._log_norm - 0.5 * np.einsum('ij,ij->i', white, white)
+        if ctype == 'diag':
+            out = self._diag_design @ np.concatenate([centred, centred * centred])
+        elif ctype == 'tied_phase':
+            projected = self._whitening @ centred
+            squared = np.einsum('ph,ph->p', projected, projected)
+            if self.phase_sorted_:
+                out = np.empty(self.n_states_)
+                bounds = self._phase_bounds
+                for phase in range(N_PHASES):
+                    lo, hi = int(bounds[phase]), int(bounds[phase + 1])
+                    if hi > lo:
+                        np.dot(self._white_means[lo:hi], projected[phase], out=out[lo:hi])
+                        out[lo:hi] -= 0.5 * squared[phase]
+            else:
+                scores = self._white_means @ projected.T
+                out = np.take_along_axis(scores, self.state_phase_[:, None], axis=1)[:, 0]
+                out -= 0.5 * np.take(squared, self.state_phase_)
+        else:
+            n_sub = self.n_submodels_
+            projected = (self._whitening_rows @ centred).reshape(n_sub, -1)
+            squared = np.einsum('kh,kh->k', projected, projected)
+            if self._equal_lengths:
+                length = int(self.submodel_length_[0])
+                out = np.einsum('klh,kh->kl', self._white_means.reshape(n_sub, length, -1),
+                                projected).reshape(-1)
+                out -= 0.5 * np.repeat(squared, length)
+            else:
+                out = np.einsum('sh,sh->s', self._white_means,
+                                np.take(projected, self.state_submodel_, axis=0))
+                out -= 0.5 * np.take(squared, self.state_submodel_)
+        out += self._emission_const
+        return out
+
+    def weighted_conditional_mean(self, h, weight, start=0):
+        """
+        Weighted sum of the conditional finger means of a contiguous run of states.
+
+        ``sum_j weight[j] * (offsets_[start + j] + gain_j @ h)`` evaluated as one product over
+        the run's contiguous offsets and gains (per sub-model gains: one H-vector product per
+        sub-model), with no per-state copy of the gains.
+
+        Parameters
+        ----------
+        h
+            (H,) hand features.
+        weight
+            (n,) weights of states ``start .. start + n - 1`` (zeros allowed).
+        start
+            first state of the run.
+
+        Returns
+        -------
+        (F,) weighted finger mean (radians; not normalised by the weight sum).
+
+        """
+        stop = start + weight.shape[0]
+        n_finger, n_hand = self.n_finger_features_, int(self.n_hand_features)
+        target = weight @ self.offsets_[start:stop]
+        if self.gain_type == 'state':
+            gain = weight @ self.gains_[start:stop].reshape(stop - start, -1)
+        else:
+            first = int(self.state_submodel_[start])
+            last = int(self.state_submodel_[stop - 1]) + 1
+            edges = np.maximum(self.submodel_start_[first:last], start) - start
+            per_submodel = np.add.reduceat(weight, edges)
+            gain = per_submodel @ self.gains_[first:last].reshape(last - first, -1)
+        return target + gain.reshape(n_finger, n_hand) @ h
 
     def conditional_means(self, h, states):
         """
@@ -519,8 +632,58 @@ class HierarchicalHMM:
         (n, F) finger means (radians).
 
         """
-        gains = np.take(self.gains_, np.take(self._gain_of_state, states), axis=0)
-        return np.take(self.offsets_, states, axis=0) + gains @ h
+        offsets = np.take(self.offsets_, states, axis=0)
+        if self.gain_type == 'submodel':
+            # One gain product per sub-model, not one gathered (F, H) copy per state.
+            used, inverse = np.unique(np.take(self.state_submodel_, states),
+                                      return_inverse=True)
+            return offsets + np.take(np.take(self.gains_, used, axis=0) @ h, inverse, axis=0)
+        gains = np.take(self.gains_, states, axis=0)
+        return offsets + gains @ h
+
+    def sorted_by_phase(self):
+        """
+        Return the same model with its sub-models reordered by phase (stable).
+
+        The recursion is equivariant under a reordering of sub-models, so an estimator may run
+        on the sorted model and map indices back. Models trained by ``train`` are sorted
+        already (chains are built phase by phase): then ``self`` is returned and nothing is
+        copied; otherwise the per-state arrays are copied once (without ``covariances_``).
+
+        Returns
+        -------
+        (model, submodel_order (K,), state_order (S,)): ``submodel_order[k]`` and
+        ``state_order[j]`` are the original indices of the sorted model's sub-model k and
+        state j.
+
+        """
+        self._check_fitted()
+        if self.phase_sorted_:
+            return self, np.arange(self.n_submodels_), np.arange(self.n_states_)
+        order = np.argsort(self.submodel_phase_, kind='stable')
+        states = np.concatenate([np.arange(self.submodel_start_[k],
+                                           self.submodel_start_[k] + self.submodel_length_[k])
+                                 for k in order])
+        per_state = {'full': states, 'diag': states, 'tied': order, 'tied_phase': None}
+        hand_index = per_state[self.covariance_type]
+        hand_cov = (self.hand_covariances_ if hand_index is None
+                    else np.take(self.hand_covariances_, hand_index, axis=0))
+        gain_index = states if self.gain_type == 'state' else order
+        model = HierarchicalHMM(
+            self.n_hand_features, phase_transitions=self.phase_transitions,
+            self_transition=self.self_transition, exit_probability=self.exit_probability,
+            reg_abs=self.reg_abs, reg_rel=self.reg_rel, covariance_type=self.covariance_type,
+            gain_type=self.gain_type, store_covariances=False)
+        model._set_fitted(
+            transmat=self.transmat_, submodel_phase=self.submodel_phase_[order],
+            submodel_cluster=self.submodel_cluster_[order],
+            submodel_label=self.submodel_label_[order],
+            submodel_length=self.submodel_length_[order],
+            startprob=self.startprob_[order], means=np.take(self.means_, states, axis=0),
+            covariances=None, hand_covariances=hand_cov,
+            gains=np.take(self.gains_, gain_index, axis=0),
+            offsets=np.take(self.offsets_, states, axis=0))
+        return model, order, states
 
     def dense_transmat(self):
         """Return the full (S, S) transition matrix (for tests and reference code only)."""
