@@ -38,6 +38,33 @@ def test_decision_is_most_weight_with_abstentions_and_first_class_on_ties():
     assert scoring.decide_class(weights, classes) == 'c'
 
 
+def test_engagement_is_distance_times_the_gestures_mean_speed():
+    gestures = [scoring.Gesture('t', 'a', 2, 5), scoring.Gesture('t', 'b', 6, 8)]
+    frame_index = np.array([0, 1, 2, 3, 4, 6, 7, 8])  # source frame 5 was dropped
+    distance = np.array([9.0, 9.0, 0.5, 1.0, np.nan, 0.2, 0.4, 9.0])
+    speed = np.array([9.0, 9.0, 1.0, 2.0, 3.0, np.nan, 1.0, 9.0])
+    scale = scoring.hand_engagement(distance, speed, frame_index, gestures)
+    # Gesture a: mean speed 2; gesture b: (0 + 1) / 2 (a lost frame counts 0); outside: 0.
+    np.testing.assert_allclose(scale, [0.0, 0.0, 1.0, 2.0, 0.0, 0.1, 0.2, 0.0])
+    with pytest.raises(ValueError, match='must all be'):
+        scoring.hand_engagement(distance[:3], speed, frame_index, gestures)
+
+
+def test_an_idle_hand_is_outvoted_by_the_engaged_one():
+    classes = ['a', 'b']
+    gestures = [scoring.Gesture('t', 'a', 0, 4)]
+    frames = np.arange(4)
+    # The gesturing hand votes 'a' from far out and moving; the idle hand votes 'b' on every
+    # frame, more often than not, but from near rest and hardly moving.
+    active = scoring.hand_engagement(np.full(4, 0.6), np.full(4, 1.0), frames, gestures)
+    idle = scoring.hand_engagement(np.full(4, 0.05), np.full(4, 0.1), frames, gestures)
+    votes_active = scoring.label_weights(['a', 'a', 'b', ''], classes)
+    votes_idle = scoring.label_weights(['b', 'b', 'b', 'b'], classes)
+    assert scoring.decide_class(votes_active + votes_idle, classes) == 'b'
+    weighted = active[:, None] * votes_active + idle[:, None] * votes_idle
+    assert scoring.decide_class(weighted, classes) == 'a'
+
+
 def test_confusion_rows_are_rates_and_unassigned_counted_apart():
     classes = ['a', 'b']
     rates, unassigned, counts = scoring.confusion_matrix(

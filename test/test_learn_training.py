@@ -14,8 +14,10 @@
 
 """The training pipeline on a small hand-made mocap corpus: labels, parameters, end to end."""
 
+import csv
 import json
 
+from finger_synth.corpus.generator import generate_corpus, TakeSpec
 from finger_synth.learn import training
 from finger_synth.learn.features import hand_features, HandFeatureSpec
 from finger_synth.learn.model_file import load_model, save_model
@@ -258,3 +260,24 @@ def test_frame_labels_map_source_frames_to_sensor_frames():
     labels = training.frame_labels([('a', 8, 20), ('b', 24, 1000)], times, 120.0, 40)
     # Sensor frame k sits on source frame 4k.
     assert labels == ['', '', 'a', 'a', 'a', 'a', 'b', 'b', 'b', 'b']
+
+
+def test_the_corpus_writer_and_the_label_reader_agree_on_inclusive_ends(tmp_path):
+    # Both sides use 0-based frames with end_frame inclusive: the generator tiles a take with
+    # rows where the next starts at end_frame + 1; read_labels and frame_labels label
+    # start_frame..end_frame. At the source rate nothing is resampled, so the per-frame
+    # labels must be the rows expanded, first and last frame of every row included.
+    generate_corpus(tmp_path, seed=2, progress=False, fps=30.0,
+                    takes=[TakeSpec('free01', 'freeform', 50, n_gestures=2)])
+    with open(tmp_path / 'labels.csv', newline='') as stream:
+        written = [(r['class'], int(r['start_frame']), int(r['end_frame']))
+                   for r in csv.DictReader(stream)]
+    assert written[0][1] == 0
+    assert all(b[1] == a[2] + 1 for a, b in zip(written, written[1:]))
+    assert training.read_labels(tmp_path / 'labels.csv')['free01'] == [
+        row for row in written if row[0]]
+    (take,) = training.load_takes([tmp_path], fps=30.0)
+    expected = [''] * (written[-1][2] + 1)
+    for label, start, end in written:
+        expected[start:end + 1] = [label] * (end - start + 1)
+    assert take.labels == expected

@@ -24,6 +24,14 @@ segment search alone sees the whole held-out take. Ground truth is the take's ca
 angles on the frames the sensor delivered. Scoring is
 :mod:`finger_synth.evaluation.scoring`.
 
+Hand votes (``hand_votes``, fixed to ``'engagement'`` by the evaluate command): each hand's
+class weights are scaled by :func:`~finger_synth.evaluation.scoring.hand_engagement` before
+the two hands are added, from the held-out take's own streamed wrist distance from rest and
+wrist speed (:func:`engagement_streams`: :class:`HandFeatureStream` with the groups
+``distance`` and ``wrist_velocity``, the rest being the mean rest of the fold's training
+takes, as training stores it). The same rule scores every method with classes, and the inner
+folds of the tuner. ``'sum'`` adds the hands unweighted (the rule before).
+
 Methods (:func:`default_methods`): ``finger_synth`` (our settings, possibly chosen per fold
 by :mod:`finger_synth.evaluation.tuning` on inner folds of the training takes), ``paper``
 (the paper's variant as written, :data:`PAPER_TRAINING` and :data:`PAPER_ESTIMATOR`),
@@ -85,6 +93,16 @@ class HeldOutTake:
         times = np.asarray(take.skeleton.times)
         self.frame_index = np.searchsorted(times, self.sensor.times)
         self.gestures = scoring.gestures_from_frame_labels(take.name, take.labels)
+        self._engagement = {}
+
+    def engagement(self, side, rest_wrist):
+        """Return this hand's vote scale (T',) (see :func:`engagement_streams`)."""
+        key = (side, tuple(np.asarray(rest_wrist[side], float).tolist()))
+        if key not in self._engagement:
+            distance, speed = engagement_streams(self.sensor, side, rest_wrist)
+            self._engagement[key] = scoring.hand_engagement(distance, speed, self.frame_index,
+                                                            self.gestures)
+        return self._engagement[key]
 
     def truth(self, side):
         """Return the captured fingers (T', 20) radians on the delivered frames."""
@@ -102,6 +120,28 @@ def _spec_for(takes, params):
             found.append(estimate_rest(wrist, wrist_speed(wrist, take.skeleton.times)))
         rests[side] = [float(x) for x in np.mean(found, axis=0)]
     return params.feature_spec(rests)
+
+
+ENGAGEMENT_GROUPS = ('distance', 'wrist_velocity')
+HAND_VOTES = ('engagement', 'sum')
+
+
+def engagement_streams(sensor, side, rest_wrist):
+    """
+    Return a hand's streamed wrist distance from rest (T',) and wrist speed (T',).
+
+    :param sensor: SensorSkeleton as delivered (T' frames).
+    :param side: ``'left'`` or ``'right'``.
+    :param rest_wrist: dict side -> (3,) rest wrist, arm lengths (the training rest).
+    :return: (distance arm lengths, speed arm lengths / s), NaN where the arm is lost;
+        computed frame by frame (no look-ahead), smoothed as the default features are.
+    """
+    spec = TrainingParams().feature_spec(
+        {k: [float(x) for x in v] for k, v in rest_wrist.items()})
+    spec = HandFeatureSpec.from_dict(dict(spec.to_dict(), groups=list(ENGAGEMENT_GROUPS),
+                                          weights={}))
+    values = stream_features(sensor, side, spec)
+    return values[:, 0], np.linalg.norm(values[:, 1:4], axis=1)
 
 
 def stream_features(sensor, side, spec):
@@ -322,7 +362,7 @@ def k_folds(n_takes, k, seed=0):
 
 
 def evaluate(takes, methods, folds, hands='both', sensor_seed=0, noise=None, progress=True,
-             keep_outputs=None):
+             keep_outputs=None, hand_votes='engagement'):
     """
     Run the cross-validation and return the report dict.
 
@@ -334,8 +374,12 @@ def evaluate(takes, methods, folds, hands='both', sensor_seed=0, noise=None, pro
     :param noise: SensorNoise (default: SensorNoise()).
     :param progress: fold-by-fold progress on stderr.
     :param keep_outputs: optional dict filled with per (take, side) outputs for plots.
+    :param hand_votes: ``'engagement'`` (each hand's votes scaled by its engagement, see the
+        module docstring) or ``'sum'``.
     :return: dict with the first method's figures at top level and ``baselines``.
     """
+    if hand_votes not in HAND_VOTES:
+        raise ValueError('hand_votes must be one of %s, got %r' % (HAND_VOTES, hand_votes))
     started = time.perf_counter()
     classes = sorted({label for take in takes for label in take.labels if label})
     dt = 1.0 / float(getattr(takes[0].skeleton, 'rate', 30.0) or 30.0)
@@ -346,6 +390,7 @@ def evaluate(takes, methods, folds, hands='both', sensor_seed=0, noise=None, pro
         training = [takes[i] for i in train_index]
         for method in methods:
             method.fit(training, hands, cache)
+        rest = _spec_for(training, TrainingParams()).rest_wrist
         for i in test_index:
             held = HeldOutTake(takes[i], sensor_seed + i, noise)
             feature_cache = {}
@@ -369,18 +414,33 @@ def evaluate(takes, methods, folds, hands='both', sensor_seed=0, noise=None, pro
                     for side in SIDES[hands]:
                         keep_outputs[(held.take.name, side)]['_truth'] = held.truth(side)
                         keep_outputs[(held.take.name, side)]['_frames'] = held.frame_index
-                _score_take(scores[method.name], held, per_side)
+                _score_take(scores[method.name], held, per_side,
+                            rest if hand_votes == 'engagement' else None)
         _progress(progress, 'fold %d/%d: held out %s, %.1f s'
                   % (k + 1, len(folds), ','.join(takes[i].name for i in test_index),
                      time.perf_counter() - fold_start))
     report = _assemble(methods, scores, classes, hands, sensor_seed, folds)
+    report['hand_votes'] = hand_votes
+    report['decision_rule'] = (scoring.DECISION_RULE if hand_votes == 'engagement' else
+                               'a labelled gesture is estimated as the class holding most '
+                               'output weight summed over its labelled frames, both hands '
+                               'added unweighted; ties to the first class')
     report['seconds'] = round(time.perf_counter() - started, 2)
     return report
 
 
-def _score_take(score, held, per_side):
-    """Score both hands of a held-out take as one take: weights add, frames concatenate."""
-    weights = sum(w for _, _, w in per_side)
+def _score_take(score, held, per_side, rest_wrist=None):
+    """
+    Score both hands of a held-out take as one take: weights add, frames concatenate.
+
+    With ``rest_wrist`` (dict side -> (3,), the training rest) each hand's weights are first
+    scaled by its engagement (:meth:`HeldOutTake.engagement`); without, they add unweighted.
+    """
+    if rest_wrist is None:
+        weights = sum(w for _, _, w in per_side)
+    else:
+        weights = sum(held.engagement(side, rest_wrist)[:, None] * w
+                      for side, _, w in per_side)
     fingers = np.concatenate([f for _, f, _ in per_side], axis=1)
     truth = np.concatenate([held.truth(side) for side, _, _ in per_side], axis=1)
     score.add_take(held.take.name, fingers, truth, held.frame_index, weights, held.gestures)

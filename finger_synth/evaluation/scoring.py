@@ -25,6 +25,18 @@ search 1 for the matched segment. Weight on unlabelled sources abstains, and so 
 frame with held output (lost input). A gesture on which every frame abstains is
 *unassigned* and counts as wrong. Ties go to the class named first in ``classes``, so the
 rule is deterministic.
+
+Hand weighting (:func:`hand_engagement`, :data:`DECISION_RULE`). With both hands scored, a
+hand's frame votes in proportion to how engaged that hand is: its wrist distance from rest at
+the frame (arm lengths) times its mean wrist speed over the gesture's labelled frames (arm
+lengths / s), both from the held-out take's own streamed features. The labels name the
+gesture, not the hand: during a one-handed gesture the idle hand sits at rest (distance near
+0) or is held still where an earlier gesture left it (speed near 0), and its sub-models,
+trained on such stretches of every class, would otherwise vote as loudly as the gesturing
+hand's. No frame outside the gesture is used, as before. Chosen on development corpora of other
+seeds (7 and 8), by leave-one-take-out, among per-frame distance, speed and gesture-level
+variants (leave-one-take-out, our untuned settings: seed 7 86.4 % with an unweighted sum,
+``hand_votes='sum'`` in the protocol, 96.6 % with this rule; seed 8 83.0 % and 97.7 %).
 """
 
 from dataclasses import dataclass
@@ -94,6 +106,41 @@ def decide_class(class_weights, classes):
     if not np.any(totals > 0):
         return ''
     return classes[int(np.argmax(totals))]
+
+
+DECISION_RULE = ('a labelled gesture is estimated as the class holding most output weight '
+                 'summed over its labelled frames; the frame weight of each hand is scaled by '
+                 'the engagement of that hand: its streamed wrist distance from the training '
+                 'rest at the frame (arm lengths) times its mean streamed wrist speed over the '
+                 'labelled frames of the gesture (arm lengths / s); ties to the first class; '
+                 'a gesture with no weight is unassigned (wrong)')
+
+
+def hand_engagement(distance, speed, frame_index, gestures):
+    """
+    Return the vote scale (T,) of one hand: distance from rest times gesture mean speed.
+
+    :param distance: (T,) wrist distance from rest per delivered frame, arm lengths (NaN on
+        a frame with a lost arm joint: counts 0).
+    :param speed: (T,) wrist speed per delivered frame, arm lengths / s (NaN: 0).
+    :param frame_index: (T,) int, source frame number of each row.
+    :param gestures: list of :class:`Gesture` (source frame numbers, end exclusive).
+    :return: (T,) float >= 0; ``distance[t] * mean(speed over t's gesture)`` inside a
+        gesture, 0 on frames outside every gesture (they never vote).
+    """
+    distance = np.nan_to_num(np.asarray(distance, dtype=float), nan=0.0)
+    speed = np.nan_to_num(np.asarray(speed, dtype=float), nan=0.0)
+    frame_index = np.asarray(frame_index)
+    if not (distance.shape == speed.shape == frame_index.shape) or distance.ndim != 1:
+        raise ValueError('distance %s, speed %s and frame_index %s must all be (T,)'
+                         % (distance.shape, speed.shape, frame_index.shape))
+    scale = np.zeros(len(distance))
+    for gesture in gestures:
+        inside = (frame_index >= gesture.start) & (frame_index < gesture.end)
+        if np.any(inside):
+            scale[inside] = np.maximum(distance[inside], 0.0) * np.maximum(
+                speed[inside], 0.0).mean()
+    return scale
 
 
 def confusion_matrix(true_labels, estimated_labels, classes):

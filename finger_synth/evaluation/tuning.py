@@ -89,6 +89,9 @@ def score_runtime_settings(model, held_takes, hands, classes, runtime_grid, sens
     :return: list (one per setting) of :class:`~finger_synth.evaluation.scoring.MethodScore`.
     """
     dt = 1.0 / 30.0
+    # The outer protocol's decision rule: hands weighted by engagement around the rest the
+    # model was trained with (the inner training takes' mean rest).
+    rest_wrist = model.feature_spec['rest_wrist']
     scores = [scoring.MethodScore(classes, dt) for _ in runtime_grid]
     helds = [protocol.HeldOutTake(take, sensor_seed + base_index + k, noise)
              for k, take in enumerate(held_takes)]
@@ -107,7 +110,7 @@ def score_runtime_settings(model, held_takes, hands, classes, runtime_grid, sens
                 fingers = np.array([out.fingers for out in outputs])
                 weights = protocol.output_class_weights(estimator, outputs, classes)
                 per_side.append((side, fingers, weights))
-            protocol._score_take(score, held, per_side)
+            protocol._score_take(score, held, per_side, rest_wrist)
     return scores
 
 
