@@ -25,6 +25,7 @@ from finger_synth.learn.estimator import FingerEstimator
 from finger_synth.learn.hhmm import HierarchicalHMM
 from finger_synth.learn.hhmm import make_synthetic_chains
 import numpy as np
+import pytest
 
 
 def _small_hhmm(covariance_type):
@@ -98,3 +99,50 @@ def test_bench_command_writes_the_json(tmp_path, capsys):
         'finger_synth', 'literal', 'hmmlearn'}
     assert all(set(row) == set(bench.ROW_KEYS) for row in data['rows'])
     assert 'finger_synth' in capsys.readouterr().out
+
+
+def test_worst_stream_keeps_every_state_active_and_matches_the_references():
+    chains = make_synthetic_chains(6, frames_per_segment=4, n_hand=3, n_finger=2, seed=12)
+    hhmm = HierarchicalHMM(3, reg_rel=bench._WORST_REG_REL).fit(chains)
+    estimator = FingerEstimator(hhmm, prune_threshold=0.0, output_threshold=0.0,
+                                smoothing=0.0)
+    literal = LiteralForwardFilter(FlatHMM.from_hhmm(hhmm))
+    for t, h in enumerate(bench.worst_stream(hhmm, 30, seed=4)):
+        output = estimator.filter(h)
+        if t >= 4:
+            # Mass reaches a sub-model's last state after its length in frames.
+            assert output.n_active == hhmm.n_states_
+        fingers, phase_posterior = literal.filter(h)
+        np.testing.assert_allclose(phase_posterior, output.phase_posterior, rtol=1e-9,
+                                   atol=1e-12)
+        np.testing.assert_allclose(fingers, output.fingers, rtol=1e-9, atol=1e-12)
+
+
+def test_run_bench_times_both_streams_as_their_own_rows():
+    result = bench.run_bench([2], [5], frames_per_segment=4, n_hand=3, n_finger=2,
+                             n_frames=8, reference_frames=6, progress=False,
+                             streams=('realistic', 'worst'))
+    seen = {(row['implementation'], row['stream'], row['segments']) for row in result['rows']}
+    assert seen == {('finger_synth', 'realistic', 2), ('finger_synth', 'worst', 2),
+                    ('finger_synth', 'realistic', 5), ('finger_synth', 'worst', 5),
+                    ('literal', 'realistic', 2), ('hmmlearn', 'realistic', 2)}
+    for row in result['rows']:
+        if row['stream'] == 'worst':
+            assert row['active_states'] == row['states']
+        else:
+            assert 0 < row['active_states'] <= row['states']
+    assert 'worst' in bench.format_table(result)
+    with pytest.raises(ValueError, match='streams'):
+        bench.run_bench([2], streams=('nope',), progress=False)
+
+
+def test_bench_command_stream_option(tmp_path, capsys):
+    report = tmp_path / 'BENCH.json'
+    code = main(['bench', '--segments', '2', '--large-segments', '', '--frames', '8',
+                 '--frames-per-segment', '4', '--hand-features', '3', '--no-references',
+                 '--stream', 'worst', '--quiet', '--report', str(report)])
+    assert code == 0
+    rows = json.loads(report.read_text())['rows']
+    assert [(row['stream'], row['active_states']) for row in rows] == [('worst', 8.0)]
+    assert main(['bench', '--stream', 'nope', '--quiet']) == 2
+    assert '--stream' in capsys.readouterr().err

@@ -14,7 +14,8 @@
 
 """Online estimator: eq. 9 read-out, normalisation over long inputs, gaps, smoothing."""
 
-from finger_synth.learn.estimator import FingerEstimator
+from finger_synth.learn import estimator as estimator_module
+from finger_synth.learn.estimator import FingerEstimator, OUTPUT_MODES
 from finger_synth.learn.hhmm import (
     HierarchicalHMM, make_synthetic_chains, make_synthetic_hhmm, PAPER_PHASE_TRANSITIONS)
 import numpy as np
@@ -319,3 +320,44 @@ def test_input_no_state_can_explain_is_treated_as_missing():
     np.testing.assert_array_equal(result.fingers, last.fingers)
     np.testing.assert_allclose(estimator.posterior, before @ model.dense_transmat(), atol=1e-14)
     assert np.all(np.isfinite(estimator.posterior))
+
+
+@pytest.mark.parametrize('covariance_type', ['full', 'diag', 'tied', 'tied_phase'])
+@pytest.mark.parametrize('gain_type', ['state', 'submodel'])
+def test_all_state_and_gathered_paths_give_the_same_estimates(monkeypatch, covariance_type,
+                                                              gain_type):
+    model = _model(covariance_type=covariance_type, gain_type=gain_type)
+    hand, _, _ = _grammar_stream(_chains(), 5, seed=4)
+    hand = hand + np.random.default_rng(5).normal(scale=0.3, size=hand.shape)
+    hand[7] = np.nan
+    for output in OUTPUT_MODES:
+        for options in ({}, EXACT):
+            runs = []
+            # Share 0: every frame takes the contiguous all-state kernels; 1: never.
+            for share in (0.0, 1.0):
+                monkeypatch.setattr(estimator_module, '_DENSE_SHARE', share)
+                estimator = FingerEstimator(model, output=output, **options)
+                runs.append((estimator.filter_batch(hand), estimator.posterior))
+            (dense, dense_posterior), (gathered, gathered_posterior) = runs
+            for name in ('fingers', 'phase_posterior', 'submodel_posterior', 'progress'):
+                np.testing.assert_allclose(getattr(dense, name), getattr(gathered, name),
+                                           rtol=1e-9, atol=1e-12, err_msg=name)
+            np.testing.assert_array_equal(dense.submodel, gathered.submodel)
+            np.testing.assert_allclose(dense_posterior, gathered_posterior, rtol=1e-9,
+                                       atol=1e-14)
+
+
+def test_an_estimator_on_interleaved_phases_reports_the_original_indices():
+    model = _model(covariance_type='tied_phase')
+    assert not model.phase_sorted_
+    ordered, order, states = model.sorted_by_phase()
+    hand, _, _ = _grammar_stream(_chains(), 4, seed=6)
+    on_model = FingerEstimator(model, **EXACT)
+    on_sorted = FingerEstimator(ordered, **EXACT)
+    for h in hand:
+        a, b = on_model.filter(h), on_sorted.filter(h)
+        assert a.submodel == order[b.submodel] and a.label == b.label
+        np.testing.assert_allclose(a.submodel_posterior[order], b.submodel_posterior,
+                                   atol=1e-14)
+        np.testing.assert_allclose(a.fingers, b.fingers, atol=1e-12)
+    np.testing.assert_allclose(on_model.posterior[states], on_sorted.posterior, atol=1e-14)

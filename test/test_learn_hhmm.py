@@ -17,7 +17,7 @@
 from finger_synth.learn.estimator import FingerEstimator
 from finger_synth.learn.gaussian import condition
 from finger_synth.learn.hhmm import (
-    COVARIANCE_TYPES, HierarchicalHMM, make_synthetic_chains, make_synthetic_hhmm,
+    COVARIANCE_TYPES, GAIN_TYPES, HierarchicalHMM, make_synthetic_chains, make_synthetic_hhmm,
     PAPER_PHASE_TRANSITIONS, StateChain)
 import numpy as np
 import pytest
@@ -312,3 +312,71 @@ def test_synthetic_models_have_the_requested_size():
     large = make_synthetic_hhmm(3, 4, 2, 2, seed=0, gain_type='submodel',
                                 covariance_type='tied')
     assert large.gains_.shape == (3, 2, 2) and large.hand_covariances_.shape == (3, 2, 2)
+
+
+def _state_hand_covariance(model, j):
+    """Return the hand covariance of state j, written out for each covariance type."""
+    cov = model.hand_covariances_
+    return {'full': lambda: cov[j], 'diag': lambda: np.diag(cov[j]),
+            'tied': lambda: cov[model.state_submodel_[j]],
+            'tied_phase': lambda: cov[model.state_phase_[j]]}[model.covariance_type]()
+
+
+@pytest.mark.parametrize('covariance_type', COVARIANCE_TYPES)
+def test_all_state_emissions_equal_scipy_sorted_or_not_far_from_the_origin(covariance_type):
+    rng = np.random.default_rng(7)
+    # Interleaved phases with unequal lengths, then phase-sorted equal lengths: both kernels.
+    for phases, lengths in ((PHASES, LENGTHS), (sorted(PHASES), [2] * len(PHASES))):
+        chains = _tiny_chains(seed=7, phases=phases, lengths=lengths)
+        for chain in chains:
+            # A large common offset: the expanded squares must not lose precision to it.
+            chain.samples = [s + 1e3 for s in chain.samples]
+        model = HierarchicalHMM(N_HAND, covariance_type=covariance_type).fit(chains)
+        assert model.phase_sorted_ == (list(phases) == sorted(phases))
+        h = model.means_[2, :N_HAND] + rng.normal(size=N_HAND)
+        expected = [multivariate_normal(model.means_[j, :N_HAND],
+                                        _state_hand_covariance(model, j)).logpdf(h)
+                    for j in range(model.n_states_)]
+        np.testing.assert_allclose(model.emission_log_likelihood(h), expected, rtol=1e-10,
+                                   atol=1e-9)
+        subset = np.array([5, 0, 3])
+        np.testing.assert_allclose(model.emission_log_likelihood(h, subset),
+                                   np.array(expected)[subset], rtol=1e-10, atol=1e-9)
+
+
+@pytest.mark.parametrize('gain_type', GAIN_TYPES)
+def test_sorted_by_phase_moves_whole_submodels_and_keeps_the_model(gain_type):
+    chains = _tiny_chains(seed=8)
+    model = HierarchicalHMM(N_HAND, covariance_type='tied', gain_type=gain_type).fit(chains)
+    ordered, order, states = model.sorted_by_phase()
+    assert not model.phase_sorted_ and ordered.phase_sorted_
+    assert list(ordered.submodel_phase_) == sorted(PHASES)
+    np.testing.assert_array_equal(ordered.submodel_phase_, model.submodel_phase_[order])
+    np.testing.assert_array_equal(ordered.submodel_label_, model.submodel_label_[order])
+    np.testing.assert_array_equal(ordered.means_, model.means_[states])
+    np.testing.assert_allclose(ordered.dense_transmat(),
+                               model.dense_transmat()[np.ix_(states, states)], atol=1e-15)
+    h = np.random.default_rng(9).normal(size=N_HAND)
+    np.testing.assert_allclose(ordered.emission_log_likelihood(h),
+                               model.emission_log_likelihood(h)[states], atol=1e-10)
+    every = np.arange(model.n_states_)
+    np.testing.assert_allclose(ordered.conditional_means(h, every),
+                               model.conditional_means(h, states), atol=1e-12)
+    assert ordered.sorted_by_phase()[0] is ordered
+
+
+@pytest.mark.parametrize('gain_type', GAIN_TYPES)
+def test_conditional_means_and_their_weighted_sum_follow_eq_6(gain_type):
+    model = HierarchicalHMM(N_HAND, gain_type=gain_type).fit(_tiny_chains(seed=10))
+    rng = np.random.default_rng(10)
+    h = rng.normal(size=N_HAND)
+    owner = (np.arange(model.n_states_) if gain_type == 'state' else model.state_submodel_)
+    brute = model.offsets_ + np.einsum('sfh,h->sf', model.gains_[owner], h)
+    states = np.array([6, 2, 2, 11, 0])
+    np.testing.assert_allclose(model.conditional_means(h, states), brute[states], atol=1e-12)
+    weight = rng.random(model.n_states_) * (rng.random(model.n_states_) > 0.3)
+    # Whole model, a run starting inside a sub-model, one state.
+    for start, size in ((0, model.n_states_), (1, 8), (4, 1)):
+        part = weight[start:start + size]
+        np.testing.assert_allclose(model.weighted_conditional_mean(h, part, start),
+                                   part @ brute[start:start + size], atol=1e-12)
