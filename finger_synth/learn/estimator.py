@@ -36,6 +36,15 @@ recursion later needed (the finger error doubled), 1e-30 still changed the outpu
 and below gave outputs identical to the exact recursion and still skipped about half the states.
 A frame whose emissions are all zero in floating point (absurd input) is treated as missing.
 
+Cost: the recursion runs on the model with its sub-models sorted by phase
+(:meth:`HierarchicalHMM.sorted_by_phase`; trained models are sorted already, others are copied
+once), so every phase's states are one contiguous block. When more than a quarter of the
+states carry mass, the emissions, normalisation and posteriors are computed over all states'
+contiguous arrays (pruned states masked) and eq. 9 is one product over the chosen block:
+``sum_j w_j (c_j + G_j h) = w @ c_block + (w @ G_block) h`` (per-sub-model gains: the weights
+summed per sub-model first), with no per-state copy of the gains; with few active states the
+rows are gathered. Both give the same numbers (to rounding) and cost O(S) per frame.
+
 Missing input: a frame with any NaN/inf feature makes a predict-only step (transition without
 emission); the finger output is held and flagged ``valid=False``. After more than ``max_gap``
 consecutive missing frames the recursion is dropped and the next valid frame restarts from the

@@ -33,11 +33,16 @@ handful of O(S) vector operations plus an O(5 K) exit aggregation: never a dense
 Hand emissions (recognition uses the hand marginal only) follow hmmlearn's
 ``covariance_type``: ``'full'`` (per-state hand block of the joint covariance),
 ``'diag'`` (its diagonal), ``'tied'`` (one pooled within-state hand covariance per sub-model)
-or ``'tied_phase'`` (one per phase). The default, ``'tied_phase'``, costs five H x H
-whitenings per frame plus one H-vector difference per state that carries mass; on five
-held-out takes of the default corpus its mean finger error (5.7 degrees) equalled ``'full'``
-and ``'tied'`` (5.6), where ``'diag'`` lost 2 degrees, and it is the fastest at every size
-(``'tied'`` whitens once per sub-model, ``'full'`` once per state). The finger regression
+or ``'tied_phase'`` (one per phase). On five held-out takes of the default corpus the mean
+finger error of ``'tied_phase'`` (5.7 degrees) equalled ``'full'`` and ``'tied'`` (5.6), where
+``'diag'`` lost 2 degrees. Cost per frame when every state carries mass: ``'tied_phase'``
+whitens h once per phase and ``'tied'`` once per sub-model, then each is one dot of H per
+state, using ``|W h - W mu_j|^2 = |W h|^2 - 2 (W mu_j).(W h) + |W mu_j|^2`` with the whitened
+means (about a common centre, for precision) precomputed: one (S, H) matrix-vector product
+per frame ('tied_phase': one per phase block when the sub-models are sorted by phase, see
+``sorted_by_phase``); ``'diag'`` is one (S, 2H) product; ``'full'`` needs one H x H product per
+state (S H^2 multiply-adds, done as one (S H, H) matrix-vector product), about H times the
+others (measured: 2.1 against 0.25 ms per frame at 10,240 states, all active). The finger regression
 (gain G and offset c of eq. 6) uses the per-state full joint covariance (``gain_type='state'``)
 or a pooled within-state joint covariance per sub-model (``gain_type='submodel'``, for very
 large models).
