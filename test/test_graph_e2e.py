@@ -23,10 +23,7 @@ within the URDF's limits, finger error below the mean-pose baseline of the train
 that the node's outputs equal the core estimator's on the frames the bridge sent.
 """
 
-import os
 from pathlib import Path
-import subprocess
-import sys
 import threading
 import time
 
@@ -40,6 +37,7 @@ from finger_synth.synthesis.joint_limits import read_joint_limits
 
 import numpy as np
 import pytest
+from ros_test_support import start_logged_node, stop_logged_node, wait_for
 
 rclpy = pytest.importorskip('rclpy')
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402, I100
@@ -83,29 +81,9 @@ def material(tmp_path_factory):
 
 
 def start(module, log_path, params):
-    args = [sys.executable, '-m', module, '--ros-args']
-    name = module.rsplit('.', 1)[1]
-    config = REPO / 'config' / f'{name}.yaml'
-    if config.is_file():
-        args += ['--params-file', str(config)]
-    for key, value in params.items():
-        args += ['-p', f'{key}:={value}']
-    log = open(log_path, 'w')
-    process = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
-                               cwd=REPO)
-    process.log = log
-    return process
-
-
-def stop(process):
-    if process.poll() is None:
-        process.send_signal(2)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-    process.log.close()
+    """Start a node with its own config/<node>.yaml when there is one."""
+    config = REPO / 'config' / f"{module.rsplit('.', 1)[1]}.yaml"
+    return start_logged_node(module, log_path, params, config if config.is_file() else None)
 
 
 class Listener:
@@ -164,27 +142,23 @@ def run(material, tmp_path_factory):
     listener = Listener()
     synth = start('finger_synth.nodes.finger_synth_node', logs / 'synth.log',
                   {'model_path': material['model_path']})
-    deadline = time.monotonic() + 30.0
-    while time.monotonic() < deadline and synth.poll() is None and \
-            listener.node.count_publishers('/finger_joint_states') == 0:
-        time.sleep(0.1)
+    wait_for(lambda: synth.poll() is not None
+             or listener.node.count_publishers('/finger_joint_states') > 0,
+             timeout=30.0, interval=0.1)
     bridge = start('finger_synth.nodes.kinect_bridge', logs / 'bridge.log',
                    {'source': 'simulated', 'bvh_path': material['take_path'],
                     'sim_noise': 'false', 'loop': 'true'})
     n_frames = len(material['take'])
     try:
-        deadline = time.monotonic() + 75.0
-        while time.monotonic() < deadline and synth.poll() is None:
-            time.sleep(0.25)
-            if listener.counts()[1] >= n_frames + 15:
-                break
+        wait_for(lambda: synth.poll() is not None or listener.counts()[1] >= n_frames + 15,
+                 timeout=75.0, interval=0.25)
         alive = synth.poll() is None
         with listener.lock:
             tf, states = list(listener.tf), list(listener.states)
     finally:
         listener.close()
-        stop(bridge)
-        stop(synth)
+        stop_logged_node(bridge)
+        stop_logged_node(synth)
     logs_text = (logs / 'synth.log').read_text() + (logs / 'bridge.log').read_text()
     assert states, 'no JointState from the node:\n' + logs_text
     # The window: from the node's first answer to the last TF frame it had time to answer.

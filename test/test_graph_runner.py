@@ -28,10 +28,6 @@ import sys
 import time
 
 from finger_synth.bags.reader import read_bag
-from finger_synth.learn.features import HandFeatureSpec
-from finger_synth.learn.hhmm import make_synthetic_hhmm
-from finger_synth.learn.model import FingerModel
-from finger_synth.learn.model_file import save_model
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.nodes.graph_runner import (build_parser, check_override, graph_children,
                                              params_files_for, run_graph)
@@ -40,6 +36,7 @@ from finger_synth.synthesis.recording import (JointStateLog, JointStateRecord,
 
 import numpy as np
 import pytest
+from ros_test_support import wait_for, write_synthetic_model
 
 REPO = Path(__file__).resolve().parents[1]
 SIDES = ('left', 'right')
@@ -47,14 +44,7 @@ SIDES = ('left', 'right')
 
 @pytest.fixture(scope='module')
 def model_file(tmp_path_factory):
-    spec = HandFeatureSpec()
-    model = FingerModel(
-        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
-               for seed, side in enumerate(SIDES)},
-        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
-    path = tmp_path_factory.mktemp('graph_model') / 'synthetic.npz'
-    save_model(model, path)
-    return path
+    return write_synthetic_model(tmp_path_factory.mktemp('graph_model') / 'synthetic.npz')
 
 
 def test_params_files_are_picked_by_node_section(tmp_path):
@@ -125,11 +115,9 @@ def test_the_graph_runs_records_and_stops_cleanly_on_sigint(model_file, tmp_path
     process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                env=dict(os.environ), cwd=REPO)
     try:
-        deadline = time.monotonic() + 40.0
-        while time.monotonic() < deadline and process.poll() is None:
-            if record.exists() and len(record.read_text().splitlines()) >= 60:
-                break
-            time.sleep(0.2)
+        wait_for(lambda: process.poll() is not None
+                 or (record.exists() and len(record.read_text().splitlines()) >= 60),
+                 timeout=40.0, interval=0.2)
         assert process.poll() is None, 'the graph ended by itself'
         process.send_signal(signal.SIGINT)
         output, _ = process.communicate(timeout=30)

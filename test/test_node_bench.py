@@ -16,14 +16,9 @@
 
 import json
 
-from finger_synth.learn.features import HandFeatureSpec
-from finger_synth.learn.hhmm import make_synthetic_hhmm
-from finger_synth.learn.model import FingerModel
-from finger_synth.learn.model_file import save_model
-from finger_synth.motion.finger_angles import joint_names
-
 import numpy as np
 import pytest
+from ros_test_support import write_synthetic_model
 
 pytest.importorskip('rclpy')
 from finger_synth.nodes.latency_bench import format_table, main, percentile_summary  # noqa
@@ -43,12 +38,7 @@ def test_percentile_summary_matches_numpy():
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
-    spec = HandFeatureSpec()
-    model = FingerModel(
-        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
-               for seed, side in enumerate(SIDES)},
-        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
-    save_model(model, tmp_path / 'm.npz')
+    write_synthetic_model(tmp_path / 'm.npz')
     assert main(['--model', str(tmp_path / 'm.npz'), '--bodies', '2', '--seconds', '1.5',
                  '--warmup', '0.5', '--json', str(tmp_path / 'latency.json')]) == 0
     report = json.loads((tmp_path / 'latency.json').read_text())

@@ -20,18 +20,13 @@ not disturb each other. The model is a real HierarchicalHMM fitted on synthetic 
 faults concern the node, not the model's accuracy; test_graph_* uses a trained one).
 """
 
-import os
 from pathlib import Path
-import subprocess
-import sys
 import threading
 import time
 
 from finger_synth.bags.reader import read_bag
 from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
-from finger_synth.learn.hhmm import make_synthetic_hhmm
-from finger_synth.learn.model import FingerModel
-from finger_synth.learn.model_file import load_model, save_model
+from finger_synth.learn.model_file import load_model
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.sensor.tf_layout import frame_from_transforms, skeleton_transforms
 from finger_synth.synthesis.joint_limits import read_joint_limits
@@ -39,9 +34,12 @@ from finger_synth.synthesis.skeleton_motion import waving_frames
 
 import numpy as np
 import pytest
+from ros_test_support import (start_logged_node, stop_logged_node, wait_for,
+                              write_synthetic_model)
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
+from finger_synth.nodes.latency_bench import wait_matched  # noqa: E402
 from geometry_msgs.msg import TransformStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -116,14 +114,6 @@ class Harness:
         with self.lock:
             return list(self.statuses.get(body, []))
 
-    def wait_for(self, predicate, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            time.sleep(0.02)
-        return False
-
     def publish(self, transforms, stamp_ns, pace=True):
         self.tf.publish(tf_message(transforms, stamp_ns))
         if pace:
@@ -136,39 +126,14 @@ class Harness:
 
 
 def start_node(model_path, log_path, **params):
-    args = [sys.executable, '-m', 'finger_synth.nodes.finger_synth_node', '--ros-args',
-            '--params-file', str(REPO / 'config' / 'finger_synth.yaml'),
-            '-p', f'model_path:={model_path}']
-    for name, value in params.items():
-        args += ['-p', f'{name}:={value}']
-    log = open(log_path, 'w')
-    process = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
-                               cwd=REPO)
-    process.log_file = log
-    return process
-
-
-def stop(process):
-    if process.poll() is None:
-        process.send_signal(2)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-    process.log_file.close()
+    return start_logged_node('finger_synth.nodes.finger_synth_node', log_path,
+                             {'model_path': model_path, **params},
+                             REPO / 'config' / 'finger_synth.yaml')
 
 
 @pytest.fixture(scope='module')
 def model_file(tmp_path_factory):
-    spec = HandFeatureSpec()
-    model = FingerModel(
-        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
-               for seed, side in enumerate(SIDES)},
-        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
-    path = tmp_path_factory.mktemp('node_model') / 'synthetic.npz'
-    save_model(model, path)
-    return path
+    return write_synthetic_model(tmp_path_factory.mktemp('node_model') / 'synthetic.npz')
 
 
 @pytest.fixture(scope='module')
@@ -177,14 +142,12 @@ def graph(model_file, tmp_path_factory):
     process = start_node(model_file, log_path, **NODE_PARAMS)
     harness = Harness()
     try:
-        matched = harness.wait_for(
-            lambda: harness.tf.get_subscription_count() > 0
-            and harness.node.count_publishers('/finger_joint_states') > 0, timeout=20.0)
+        matched = wait_matched(harness, timeout=20.0)
         assert matched, 'the node never appeared on /tf: ' + log_path.read_text()
         yield harness, process, log_path
     finally:
         harness.close()
-        stop(process)
+        stop_logged_node(process)
 
 
 def body_frames(n, body_id, seed, start_time=None):
@@ -251,7 +214,7 @@ def test_outputs_equal_the_core_estimator_on_the_same_frames(graph, model_file):
     harness, process, _ = graph
     frames = body_frames(45, body_id=1, seed=1)
     sent = send(harness, frames)
-    assert harness.wait_for(lambda: len(answers(harness, 1, sent)) >= len(frames))
+    assert wait_for(lambda: len(answers(harness, 1, sent)) >= len(frames))
     got = answers(harness, 1, sent)
     assert [g[0] for g in got] == [s[0] for s in sent]  # one per input frame, input stamps
     assert all(g[1] == NAMES for g in got)
@@ -275,7 +238,7 @@ def test_nan_and_missing_joints_are_held_flagged_and_recovered(graph, model_file
         return transforms
 
     sent = send(harness, frames, damage)
-    assert harness.wait_for(lambda: len(answers(harness, 2, sent)) >= len(frames))
+    assert wait_for(lambda: len(answers(harness, 2, sent)) >= len(frames))
     got = answers(harness, 2, sent)
     assert [g[0] for g in got] == [s[0] for s in sent]
     positions = np.array([g[2] for g in got])
@@ -300,7 +263,7 @@ def test_out_of_order_frames_are_dropped_with_a_warning(graph, model_file):
         harness.publish(transforms, stamp_ns(frames[i]))
         sent.append((stamp_ns(frames[i]), transforms, 3))
     in_order = [s for k, s in enumerate(sent) if k not in (10, 11)]
-    assert harness.wait_for(lambda: len(answers(harness, 3, sent)) >= len(in_order))
+    assert wait_for(lambda: len(answers(harness, 3, sent)) >= len(in_order))
     time.sleep(0.2)
     got = answers(harness, 3, sent)
     assert [g[0] for g in got] == [s[0] for s in in_order]
@@ -316,7 +279,7 @@ def test_bridge_restart_resets_the_estimator(graph, model_file):
     after = body_frames(15, body_id=4, seed=5, start_time=before[0].time - 30.0)
     send(harness, before)
     sent_after = send(harness, after)
-    assert harness.wait_for(lambda: len(answers(harness, 4, sent_after)) >= 15)
+    assert wait_for(lambda: len(answers(harness, 4, sent_after)) >= 15)
     got = answers(harness, 4, sent_after)
     assert [g[0] for g in got] == [s[0] for s in sent_after]
     np.testing.assert_array_equal(np.array([g[2] for g in got]),
@@ -329,7 +292,7 @@ def test_lost_body_eases_to_the_relaxed_pose_and_is_dropped(graph, model_file):
     harness, process, log_path = graph
     frames = body_frames(15, body_id=5, seed=6)
     send(harness, frames)
-    assert harness.wait_for(lambda: 'body 5: dropped' in log_path.read_text(), timeout=10.0)
+    assert wait_for(lambda: 'body 5: dropped' in log_path.read_text(), timeout=10.0)
     got = harness.received(5)
     lost = [s for s in harness.status(5) if s['lost'] == 'true']
     assert len(lost) >= 10 and len(got) == 15 + len(lost)
@@ -345,7 +308,7 @@ def test_lost_body_eases_to_the_relaxed_pose_and_is_dropped(graph, model_file):
     assert len(harness.received(5)) == count  # dropped: nothing more is published
     # It comes back as a new body with a fresh estimator.
     sent = send(harness, body_frames(10, body_id=5, seed=7))
-    assert harness.wait_for(lambda: len(answers(harness, 5, sent)) >= 10)
+    assert wait_for(lambda: len(answers(harness, 5, sent)) >= 10)
     np.testing.assert_array_equal(np.array([g[2] for g in answers(harness, 5, sent)]),
                                   reference(model_file, sent))
     assert process.poll() is None
@@ -369,7 +332,7 @@ def test_garbage_input_leaves_the_node_running(graph):
     harness.publish([], now + 10)
     frames = body_frames(5, body_id=7, seed=8)
     send(harness, frames)
-    assert harness.wait_for(lambda: len(harness.received(7)) >= 5)
+    assert wait_for(lambda: len(harness.received(7)) >= 5)
     assert all(np.all(np.isfinite(g[2])) for g in harness.received(6))
     assert process.poll() is None
 
@@ -381,7 +344,7 @@ def test_a_model_that_fails_to_load_stops_the_node_with_an_error(tmp_path, model
     try:
         assert process.wait(timeout=20) != 0
     finally:
-        stop(process)
+        stop_logged_node(process)
     text = (tmp_path / 'broken.log').read_text()
     assert 'broken.npz' in text and 'cannot load model_path' in text
 
@@ -394,13 +357,13 @@ def test_record_bag_holds_what_the_node_published(graph, model_file, tmp_path):
     try:
         topic = '/recorded_finger_joint_states'
         # Both nodes must hear the first frame: the module's and this one.
-        assert harness.wait_for(lambda: harness.node.count_publishers(topic) > 0
-                                and harness.tf.get_subscription_count() >= 2, 20.0)
+        assert wait_for(lambda: harness.node.count_publishers(topic) > 0
+                        and harness.tf.get_subscription_count() >= 2, 20.0)
         sent = send(harness, body_frames(10, body_id=8, seed=9))
-        assert harness.wait_for(lambda: len(harness.received(8)) >= 10)
+        assert wait_for(lambda: len(harness.received(8)) >= 10)
         time.sleep(0.3)
     finally:
-        stop(process)
+        stop_logged_node(process)
     assert process.returncode == 0, (tmp_path / 'bag_node.log').read_text()
     stored = [m.decode() for m in read_bag(bag) if m.topic == '/recorded_finger_joint_states']
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in stored]

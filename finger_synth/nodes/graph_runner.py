@@ -66,6 +66,46 @@ class ChildSpec:
         return args
 
 
+def start_node_process(module: str, log, params: dict | None = None, params_files=(),
+                       cwd=None) -> subprocess.Popen:
+    """
+    Start one node as ``python -m module --ros-args ...`` with its output into ``log``.
+
+    Parameters
+    ----------
+    module
+        the node's module, e.g. ``'finger_synth.nodes.finger_synth_node'``.
+    log
+        open file (or descriptor) that receives the child's stdout and stderr.
+    params
+        ``{name: value}`` overrides, passed as ``-p name:=value`` in this order.
+    params_files
+        parameter files, passed before the overrides.
+    cwd
+        the child's working directory (default: this process's).
+
+    The child inherits this process's environment as it is (ROS domain, discovery range).
+
+    """
+    name = module.rsplit('.', 1)[-1]
+    overrides = [f'{key}:={value}' for key, value in (params or {}).items()]
+    child = ChildSpec(name, module, name, list(params_files), overrides)
+    return subprocess.Popen(child.command(), stdout=log, stderr=subprocess.STDOUT,
+                            env=dict(os.environ), cwd=cwd)
+
+
+def stop_node_process(process: subprocess.Popen, timeout: float = 10.0) -> int:
+    """Stop a node process with SIGINT (a clean rclpy shutdown), SIGKILL after ``timeout`` s."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    return process.returncode
+
+
 def default_config_dir() -> Path:
     """Return the package's config folder: the source tree's when run from one, else share/."""
     source = Path(__file__).resolve().parents[2] / 'config'

@@ -32,13 +32,13 @@ import argparse
 import json
 import os
 from pathlib import Path
-import subprocess
 import sys
 import tempfile
 import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from finger_synth.nodes.graph_runner import start_node_process, stop_node_process
 from finger_synth.sensor.tf_layout import skeleton_transforms
 from finger_synth.synthesis.skeleton_motion import waving_frames
 from geometry_msgs.msg import TransformStamped
@@ -178,11 +178,8 @@ class Probe:
 def start_node(model_path, log):
     """Start finger_synth_node with the package defaults and this model."""
     config = Path(__file__).resolve().parents[2] / 'config' / 'finger_synth.yaml'
-    args = [sys.executable, '-m', 'finger_synth.nodes.finger_synth_node', '--ros-args']
-    if config.is_file():
-        args += ['--params-file', str(config)]
-    args += ['-p', f'model_path:={model_path}']
-    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+    return start_node_process('finger_synth.nodes.finger_synth_node', log,
+                              {'model_path': model_path}, [config] if config.is_file() else [])
 
 
 def wait_matched(probe, timeout=30.0) -> bool:
@@ -250,11 +247,7 @@ def main(argv=None) -> int:
                 finally:
                     executor.shutdown()
                     probe.node.destroy_node()
-                    process.send_signal(2)
-                    try:
-                        process.wait(timeout=10)
-                    except subprocess.TimeoutExpired:
-                        process.kill()
+                    stop_node_process(process)
                     log.close()
         finally:
             rclpy.shutdown(context=context)

@@ -1,0 +1,87 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the node and graph tests share: a synthetic model file, node processes, waiting.
+
+A plain module (not a conftest): the tests import what they use from it, by name.
+"""
+
+from pathlib import Path
+import time
+
+from finger_synth.learn.features import HandFeatureSpec
+from finger_synth.learn.hhmm import make_synthetic_hhmm
+from finger_synth.learn.model import FingerModel
+from finger_synth.learn.model_file import save_model
+from finger_synth.motion.finger_angles import joint_names
+from finger_synth.nodes.graph_runner import start_node_process, stop_node_process
+
+REPO = Path(__file__).resolve().parents[1]
+SIDES = ('left', 'right')
+
+
+def write_synthetic_model(path: Path) -> Path:
+    """
+    Write a model of synthetic HHMM chains (5 sub-models x 8 states a hand) to ``path``.
+
+    A real HierarchicalHMM per hand, seeded (left 0, right 1), with the package's joint
+    names: for tests of the nodes, not of the model's accuracy. Returns ``path``.
+    """
+    spec = HandFeatureSpec()
+    model = FingerModel(
+        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
+               for seed, side in enumerate(SIDES)},
+        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
+    save_model(model, path)
+    return path
+
+
+def start_logged_node(module: str, log_path: Path, params: dict | None = None,
+                      params_file: Path | None = None):
+    """
+    Start a node process in the repository, its output into ``log_path``.
+
+    The process inherits conftest's ROS environment; ``process.log`` is the open log file,
+    closed by :func:`stop_logged_node`.
+    """
+    log = open(log_path, 'w')
+    process = start_node_process(module, log, params,
+                                 [params_file] if params_file is not None else [], cwd=REPO)
+    process.log = log
+    return process
+
+
+def stop_logged_node(process) -> None:
+    """Stop a process from :func:`start_logged_node` (SIGINT, then SIGKILL) and close its log."""
+    stop_node_process(process)
+    process.log.close()
+
+
+def wait_for(predicate, timeout: float = 10.0, interval: float = 0.02) -> bool:
+    """Call ``predicate`` every ``interval`` s until it is true (True) or ``timeout`` s pass."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return False
+
+
+def spin_until(executor, predicate, timeout: float = 5.0) -> bool:
+    """Spin ``executor`` until ``predicate`` is true or ``timeout`` s pass; return predicate()."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not predicate():
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
