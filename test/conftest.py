@@ -24,3 +24,16 @@ os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 # Per-frame numbers and determinism both want one BLAS thread.
 for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_name, '1')
+
+# Fixtures shared by the in-process node tests (test_node_*, test_replay_node).
+import pytest  # noqa: E402, I100
+
+
+@pytest.fixture
+def context():
+    """Return an initialised rclpy Context of its own for one test, shut down afterwards."""
+    rclpy = pytest.importorskip('rclpy')
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    yield context
+    rclpy.shutdown(context=context)

@@ -20,18 +20,14 @@ through an executor (the tf2_ros_py way of testing a ROS layer).
 """
 
 from pathlib import Path
-import time
 
-from finger_synth.learn.features import HandFeatureSpec
-from finger_synth.learn.hhmm import make_synthetic_hhmm
-from finger_synth.learn.model import FingerModel
-from finger_synth.learn.model_file import save_model
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.sensor.tf_layout import skeleton_transforms
 from finger_synth.synthesis.skeleton_motion import waving_frames
 
 import numpy as np
 import pytest
+from ros_test_support import spin_until, write_synthetic_model
 import yaml
 
 rclpy = pytest.importorskip('rclpy')
@@ -53,22 +49,7 @@ SIDES = ('left', 'right')
 
 @pytest.fixture(scope='module')
 def model_file(tmp_path_factory):
-    spec = HandFeatureSpec()
-    model = FingerModel(
-        hands={side: make_synthetic_hhmm(5, 8, n_hand=spec.n_features, seed=seed)
-               for seed, side in enumerate(SIDES)},
-        feature_spec=spec.to_dict(), joint_names={side: joint_names(side) for side in SIDES})
-    path = tmp_path_factory.mktemp('params_model') / 'synthetic.npz'
-    save_model(model, path)
-    return path
-
-
-@pytest.fixture
-def context():
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
+    return write_synthetic_model(tmp_path_factory.mktemp('params_model') / 'synthetic.npz')
 
 
 def test_config_file_holds_every_parameter_with_its_default():
@@ -143,13 +124,6 @@ def tf_message(frame):
          t.transform.rotation.w) = rotation
         msg.transforms.append(t)
     return msg
-
-
-def spin_until(executor, predicate, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and not predicate():
-        executor.spin_once(timeout_sec=0.01)
-    return predicate()
 
 
 def test_per_body_topics_come_and_go_with_the_body(context, model_file):

@@ -28,14 +28,6 @@ from sensor_msgs.msg import JointState  # noqa: E402
 pytestmark = pytest.mark.ros
 
 
-@pytest.fixture
-def context():
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
-
-
 def test_records_until_max_messages(context, tmp_path):
     output = tmp_path / 'out' / 'states.jsonl'
     recorder = JointStateRecorder(context=context, parameter_overrides=[

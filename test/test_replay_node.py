@@ -94,14 +94,6 @@ class _Listener:
             self.executor.spin_once(timeout_sec=0.05)
 
 
-@pytest.fixture
-def context():
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
-
-
 def _stamp(message):
     return message.sec * 10**9 + message.nanosec
 
