@@ -40,6 +40,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from finger_synth.learn.estimator import FingerEstimator, OUTPUT_MODES
 from finger_synth.learn.model_file import load_model
+from finger_synth.nodes.parameters import declare_parameters
 from finger_synth.synthesis.body import NoticeKind
 from finger_synth.synthesis.easing import Fallback, ShaperConfig
 from finger_synth.synthesis.gathering import StampedTransform
@@ -50,11 +51,9 @@ from finger_synth.synthesis.synthesizer import (FingerSynthesizer, HANDS_CHOICES
 from finger_synth.synthesis.tf_cdr import parse_tf_message
 from finger_synth.synthesis.throttle import LogThrottle
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -175,12 +174,7 @@ class FingerSynthNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        for name, (default, description) in PARAMETERS.items():
-            if default == []:
-                default = Parameter.Type.INTEGER_ARRAY
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, read_only=True))
-        values = {name: self._value(name) for name in PARAMETERS}
+        values = declare_parameters(self, PARAMETERS)
         if not values['fallback_rate'] > 0:
             raise StartupError(f"fallback_rate must be > 0 Hz, got {values['fallback_rate']}")
         self.synthesizer = FingerSynthesizer(self._load_model(values['model_path']),
@@ -204,12 +198,6 @@ class FingerSynthNode(Node):
             f"'{self.sensor_frame}', publishing {self.output_topic}")
 
     # -- set-up ---------------------------------------------------------------------------
-    def _value(self, name):
-        parameter = self.get_parameter_or(name)
-        if parameter.type_ == Parameter.Type.NOT_SET:
-            return []  # an integer array declared without a value (body_ids)
-        return parameter.value
-
     def _load_model(self, path):
         if not path:
             raise StartupError('parameter model_path is empty: give the model file from '

@@ -23,9 +23,9 @@ writes them to a rosbag2 directory through :class:`finger_synth.bags.writer.BagR
 
 import sys
 
+from finger_synth.nodes.parameters import declare_parameters
 from finger_synth.synthesis.recording import JointStateLog, JointStateRecord
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -57,10 +57,7 @@ class JointStateRecorder(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, read_only=True))
-        value = {name: self.get_parameter(name).value for name in PARAMETERS}
+        value = declare_parameters(self, PARAMETERS)
         self.topic = value['topic']
         self.max_messages = int(value['max_messages'])
         try:

@@ -49,6 +49,7 @@ import sys
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from finger_synth.nodes.parameters import declare_parameters
 from finger_synth.sensor.kinect import TrackingState
 from finger_synth.sensor.tf_layout import (hand_mount_transforms, skeleton_lines,
                                            skeleton_transforms, tracking_key_values)
@@ -60,7 +61,6 @@ from finger_synth.sources.network import LOOPBACK
 from finger_synth.sources.osc import DEFAULT_PORT as OSC_PORT, OscSource
 from finger_synth.sources.simulated import SimulatedSource
 from geometry_msgs.msg import Point, TransformStamped
-from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
@@ -186,12 +186,9 @@ class KinectBridge(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         try:
-            for name, (default, description) in PARAMETERS.items():
-                self.declare_parameter(name, default, ParameterDescriptor(
-                    description=description, read_only=True))
+            self.values = declare_parameters(self, PARAMETERS)
         except ParameterException as error:
             raise StartupError(f'bad parameter: {error}') from None
-        self.values = {name: self.get_parameter(name).value for name in PARAMETERS}
         v = self.values
         self._check(v)
         self.sensor_frame = v['sensor_frame']

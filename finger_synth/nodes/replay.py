@@ -35,7 +35,7 @@ import time
 
 from finger_synth.bags.playback import PlaybackPlan
 from finger_synth.bags.reader import bag_info, BagError, read_bag
-from rcl_interfaces.msg import ParameterDescriptor
+from finger_synth.nodes.parameters import declare_parameters
 import rclpy
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -93,9 +93,7 @@ class ReplayNode(Node):
 
     def __init__(self, parameter_overrides=None):
         super().__init__('replay', parameter_overrides=parameter_overrides or [])
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        value = {name: self.get_parameter(name).value for name in PARAMETERS}
+        value = declare_parameters(self, PARAMETERS, read_only=False)
         if not value['bag']:
             raise BagError('replay: no bag given (positional argument or -p bag:=DIR)')
         topics = [t for t in value['topics'] if t] or None
