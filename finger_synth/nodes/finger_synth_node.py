@@ -41,6 +41,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from finger_synth.learn.estimator import FingerEstimator, OUTPUT_MODES
 from finger_synth.learn.model_file import load_model
 from finger_synth.nodes.parameters import declare_parameters
+from finger_synth.nodes.tf_qos import TF_QOS
 from finger_synth.synthesis.body import NoticeKind
 from finger_synth.synthesis.easing import Fallback, ShaperConfig
 from finger_synth.synthesis.gathering import StampedTransform
@@ -98,9 +99,6 @@ PARAMETERS = {
     'warn_period': (2.0, 'repeated warnings of one kind are summarised this often, s'),
 }
 
-# tf2's own listener profile: reliable, volatile, a deep queue so bursts are not lost.
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 # What robot_state_publisher subscribes with.
 OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,

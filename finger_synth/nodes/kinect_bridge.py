@@ -50,6 +50,7 @@ import sys
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from finger_synth.nodes.parameters import declare_parameters
+from finger_synth.nodes.tf_qos import TF_QOS, TF_STATIC_QOS
 from finger_synth.sensor.kinect import TrackingState
 from finger_synth.sensor.tf_layout import (hand_mount_transforms, skeleton_lines,
                                            skeleton_transforms, tracking_key_values)
@@ -65,8 +66,7 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from scipy.spatial.transform import Rotation
 from std_msgs.msg import ColorRGBA
@@ -111,12 +111,6 @@ PARAMETERS = {
     'warn_period': (5.0, 'dropped-input warnings are summarised this often, s'),
 }
 
-# tf2's broadcaster profiles: /tf reliable with a deep queue, /tf_static latched.
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 MARKER_LIFETIME = Duration(sec=0, nanosec=300_000_000)
 # Paced sources are polled this many times per frame period, so that a frame leaves at most
 # a quarter period after it is due.
