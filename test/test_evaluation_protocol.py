@@ -90,6 +90,28 @@ def test_held_out_take_is_degraded_but_aligned(corpus):
     assert np.isnan(held.sensor.positions).any() or len(held.frame_index) < len(takes[0])
 
 
+def test_the_idle_hand_of_a_one_handed_gesture_is_barely_engaged(corpus):
+    _, takes = corpus
+    held = protocol.HeldOutTake(takes[0], seed=5)
+    rest = protocol._spec_for(takes[1:], protocol.TrainingParams()).rest_wrist
+    left, right = held.engagement('left', rest), held.engagement('right', rest)
+    assert left.shape == right.shape == held.frame_index.shape
+    one_handed = {'attention', 'small', 'turn', 'wipe'}
+    for gesture in held.gestures:
+        inside = (held.frame_index >= gesture.start) & (held.frame_index < gesture.end)
+        share = left[inside].sum() / right[inside].sum()
+        if gesture.label in one_handed:
+            assert share < 0.2, gesture
+        elif gesture.label == 'large':
+            assert share > 0.5, gesture
+    outside = np.ones(len(held.frame_index), bool)
+    for gesture in held.gestures:
+        outside &= ~((held.frame_index >= gesture.start) & (held.frame_index < gesture.end))
+    assert np.all(left[outside] == 0) and np.all(right[outside] == 0)
+    with pytest.raises(ValueError, match='hand_votes'):
+        protocol.evaluate(takes, [], [], hand_votes='loudest', progress=False)
+
+
 def test_tuner_sees_only_training_takes(corpus):
     _, takes = corpus
     seen = []
@@ -130,6 +152,7 @@ def test_evaluate_command_writes_report_and_plots(corpus, tmp_path):
     for key in ('estimation_rate', 'classes', 'confusion', 'finger_rmse_deg',
                 'finger_p95_deg', 'jerk_ratio', 'per_take', 'baselines'):
         assert key in data
+    assert data['hand_votes'] == 'engagement' and 'engagement' in data['decision_rule']
     assert set(data['baselines']) == {'finger_synth_unsmoothed', 'paper', 'mean_pose',
                                       'nearest_neighbour', 'segment_search'}
     for name in ('confusion.png', 'error_over_time.png', 'gesture_angles.png'):

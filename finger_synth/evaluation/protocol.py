@@ -69,10 +69,11 @@ SIDES = {'left': ('left',), 'right': ('right',), 'both': ('left', 'right')}
 PAPER_TRAINING = json.loads(json.dumps(PAPER_PARAMS))
 PAPER_ESTIMATOR = {'output': 'likeliest', 'smoothing': 0.0, 'likelihood_window': 1.0}
 # Our settings when no tuning runs (``--tune none``), and the training of the unsmoothed
-# row; picked on a development corpus of another seed (7), see tuning.DEFAULT_TRAINING_GRID.
+# row; picked on development corpora of other seeds (7, 8), see tuning.DEFAULT_TRAINING_GRID
+# and DEFAULT_RUNTIME_GRID (no regression on h_t: as accurate, a third of the jerk).
 OURS_TRAINING = {'cluster_wrist_weight': 6.0,
                  'hhmm': {'covariance_type': 'full', 'reg_rel': 1.0}}
-OURS_ESTIMATOR = {'output': 'submodel', 'smoothing': 2.0}
+OURS_ESTIMATOR = {'output': 'submodel', 'smoothing': 2.0, 'regression': False}
 
 
 class HeldOutTake:

@@ -209,7 +209,14 @@ DEFAULT_TRAINING_GRID = [
     {'cluster_wrist_weight': 6.0},
     {'cluster_wrist_weight': 6.0, 'hhmm': {'covariance_type': 'full', 'reg_rel': 1.0}},
 ]
-DEFAULT_RUNTIME_GRID = {'output': ['likeliest', 'submodel'], 'smoothing': [0.0, 2.0]}
+# Runtime: equation 9 over the likeliest phase or the likeliest sub-model alone, each with or
+# without the per-state regression on h_t (without: the state's finger mean). On the seed-7
+# and seed-8 development corpora (leave-one-take-out, engagement-weighted hand votes) the
+# regression added no accuracy (RMS 5.33 against 5.33 deg, 5.51 against 5.53) but three times
+# the jerk (ratio 223 against 67, 70): sensor jitter in h_t goes straight through the gain.
+# Switch smoothing stays on (the unsmoothed row shows what it does).
+DEFAULT_RUNTIME_GRID = {'output': ['likeliest', 'submodel'], 'smoothing': [2.0],
+                        'regression': [True, False]}
 
 
 def default_tuner(inner_folds=3, inner_rounds=1, sensor_seed=1000, noise=None,
