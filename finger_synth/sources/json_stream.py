@@ -23,15 +23,14 @@ with a throttled warning. ``examples/kinect_v2_json_sender/`` holds an (untested
 Windows Kinect SDK 2.0 host.
 """
 
-from finger_synth.sources.base import SkeletonSource
 from finger_synth.sources.body_json import BodyFormatError, MAX_MESSAGE_BYTES, parse_message
-from finger_synth.sources.network import LOOPBACK, NetworkReceiver
+from finger_synth.sources.network import LOOPBACK, NetworkReceiver, NetworkSource
 from finger_synth.sources.orientation import fill_missing_orientations
 
 DEFAULT_PORT = 9003
 
 
-class JsonStreamSource(SkeletonSource):
+class JsonStreamSource(NetworkSource):
     """
     Receive JSON skeleton messages over UDP or TCP.
 
@@ -61,19 +60,6 @@ class JsonStreamSource(SkeletonSource):
         self.derive_orientations = derive_orientations
         self.receiver = NetworkReceiver(protocol, host, port, self.handle_message,
                                         self.throttle.drop, MAX_MESSAGE_BYTES, max_clients)
-
-    @property
-    def address(self) -> tuple[str, int]:
-        """Return the bound (host, port)."""
-        return self.receiver.address
-
-    def start(self) -> None:
-        """Bind and start receiving (SourceError when the port is taken)."""
-        self.receiver.start()
-
-    def close(self) -> None:
-        """Stop receiving."""
-        self.receiver.close()
 
     def handle_message(self, data: bytes) -> None:
         """Parse one message and queue its bodies; malformed ones count as drops."""

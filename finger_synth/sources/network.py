@@ -20,6 +20,7 @@ newline-delimited messages from at most ``max_clients`` connections; a line long
 ``max_message`` is dropped up to its newline, so one bad sender cannot grow memory. Binds to
 127.0.0.1 unless told otherwise. The callbacks run on the receiver thread and must not raise
 (exceptions are caught and counted as drops, so the thread never dies on input).
+:class:`NetworkSource` is the skeleton source a receiver feeds.
 """
 
 import selectors
@@ -27,7 +28,7 @@ import socket
 import threading
 from typing import Callable
 
-from finger_synth.sources.base import SourceError
+from finger_synth.sources.base import SkeletonSource, SourceError
 
 PROTOCOLS = ('udp', 'tcp')
 LOOPBACK = '127.0.0.1'
@@ -207,3 +208,28 @@ class NetworkReceiver:
             if not state[1]:
                 state[1] = True
                 self.on_drop(f'line longer than {self.max_message} bytes')
+
+
+class NetworkSource(SkeletonSource):
+    """
+    A skeleton source fed by a :class:`NetworkReceiver`.
+
+    Subclasses create ``self.receiver`` in ``__init__`` with their message handler as
+    ``on_message`` and ``self.throttle.drop`` as ``on_drop``; the handler queues frames with
+    :meth:`SkeletonSource._push`.
+    """
+
+    receiver: NetworkReceiver
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """Return the bound (host, port)."""
+        return self.receiver.address
+
+    def start(self) -> None:
+        """Bind and start receiving (SourceError when the port is taken)."""
+        self.receiver.start()
+
+    def close(self) -> None:
+        """Stop receiving."""
+        self.receiver.close()

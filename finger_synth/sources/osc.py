@@ -34,9 +34,9 @@ import threading
 import time
 
 from finger_synth.sensor.kinect import JOINT_INDEX, N_JOINTS, SensorFrame, TrackingState
-from finger_synth.sources.base import SkeletonSource, SourceError
+from finger_synth.sources.base import SourceError
 from finger_synth.sources.body_json import MAX_COORDINATE, STATE_NAMES
-from finger_synth.sources.network import LOOPBACK, NetworkReceiver
+from finger_synth.sources.network import LOOPBACK, NetworkReceiver, NetworkSource
 from finger_synth.sources.orientation import orientations_from_positions
 
 import numpy as np
@@ -48,7 +48,7 @@ MAX_PACKET_BYTES = 65507
 MAX_ID_CHARS = 24  # a 64-bit id is at most 20 decimal digits
 
 
-class OscSource(SkeletonSource):
+class OscSource(NetworkSource):
     """
     Receive KinectV2-OSC joint messages over UDP.
 
@@ -88,19 +88,6 @@ class OscSource(SkeletonSource):
         self._slots = {}  # tracking id string -> (body id, last seen)
         self._pending = {}  # body id -> (first arrival, positions (25,3), tracking (25,))
         self._state_lock = threading.Lock()
-
-    @property
-    def address(self) -> tuple[str, int]:
-        """Return the bound (host, port)."""
-        return self.receiver.address
-
-    def start(self) -> None:
-        """Bind and start receiving (SourceError when the port is taken)."""
-        self.receiver.start()
-
-    def close(self) -> None:
-        """Stop receiving."""
-        self.receiver.close()
 
     def poll(self) -> list[SensorFrame]:
         """Hand on partial frames that timed out, then return every queued frame."""
