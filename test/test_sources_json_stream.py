@@ -25,6 +25,7 @@ from finger_synth.sources.json_stream import JsonStreamSource
 
 import numpy as np
 import pytest
+from source_test_support import poll_frames
 
 
 def message(t, body_id=1, x=0.0):
@@ -32,15 +33,6 @@ def message(t, body_id=1, x=0.0):
               'SpineMid': {'p': [x, 0.0, 2.0], 's': 'Tracked'},
               'WristRight': {'p': [x - 0.4, 0.0, 1.8], 'q': [0, 0, 0, 1], 's': 'Inferred'}}
     return json.dumps({'t': t, 'bodies': [{'id': body_id, 'joints': joints}]})
-
-
-def wait_for(source, count, timeout=5.0):
-    frames = []
-    deadline = time.monotonic() + timeout
-    while len(frames) < count and time.monotonic() < deadline:
-        frames.extend(source.poll())
-        time.sleep(0.01)
-    return frames
 
 
 def test_udp_datagrams_become_frames_and_garbage_is_dropped_and_counted():
@@ -54,7 +46,7 @@ def test_udp_datagrams_become_frames_and_garbage_is_dropped_and_counted():
             sender.sendto(message(1.0).encode(), (host, port))
             sender.sendto(b'{"bodies": [{"id": 1, "joints": {"Nose": {}}}]}', (host, port))
             sender.sendto(message(1.1, body_id=2, x=0.5).encode(), (host, port))
-            frames = wait_for(source, 2)
+            frames = poll_frames(source, 2)
         finally:
             sender.close()
     assert [(f.time, f.body_id) for f in frames] == [(1.0, 1), (1.1, 2)]
@@ -79,7 +71,7 @@ def test_tcp_lines_split_across_packets_and_over_long_lines_are_skipped():
             client.sendall(b'x' * (MAX_MESSAGE_BYTES + 10) + b'\n')
             client.sendall(b'x' * (3 * MAX_MESSAGE_BYTES))  # no newline yet: bounded buffer
             client.sendall(b'\n' + message(2.1).encode() + b'\n\n')
-            frames = wait_for(source, 2)
+            frames = poll_frames(source, 2)
         finally:
             client.close()
     assert [f.time for f in frames] == [2.0, 2.1]
@@ -95,7 +87,7 @@ def test_tcp_refuses_clients_beyond_the_limit():
             second.settimeout(2.0)
             assert second.recv(10) == b''  # closed by the source
             first.sendall(message(3.0).encode() + b'\n')
-            assert [f.time for f in wait_for(source, 1)] == [3.0]
+            assert [f.time for f in poll_frames(source, 1)] == [3.0]
         finally:
             first.close()
             second.close()

@@ -27,6 +27,7 @@ from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 from pythonosc.udp_client import SimpleUDPClient
 from scipy.spatial.transform import Rotation
+from source_test_support import poll_frames
 
 
 class FakeClock:
@@ -65,15 +66,6 @@ def send_body(client, tracking_id, positions, states=None, skip=()):
     client.send_message(f'/bodies/{tracking_id}/hands/Left', ['Open', 'High'])
 
 
-def wait_for(source, count, timeout=5.0):
-    frames = []
-    deadline = time.monotonic() + timeout
-    while len(frames) < count and time.monotonic() < deadline:
-        frames.extend(source.poll())
-        time.sleep(0.01)
-    return frames
-
-
 def test_kinectv2_osc_bodies_arrive_as_frames_with_small_ids():
     pose = standing_pose()
     with OscSource(port=0, throttle_period=60.0) as source:
@@ -84,7 +76,7 @@ def test_kinectv2_osc_bodies_arrive_as_frames_with_small_ids():
         states[JOINT_INDEX['FootLeft']] = 'NotTracked'
         send_body(client, '72057594037928140', pose, states)
         send_body(client, '72057594037928999', pose + [1.0, 0, 0])
-        frames = wait_for(source, 2)
+        frames = poll_frames(source, 2)
     assert [f.body_id for f in frames] == [1, 2]
     first = frames[0]
     assert np.isnan(first.time) and source.time_base == 'none'
@@ -118,7 +110,7 @@ def test_bundles_are_unpacked_and_malformed_packets_are_counted_not_fatal():
             client.send_message('/bodies/7/joints/WristRight', [1.0, 2.0, 3.0, 'Sure'])
             client.send_message('/bodies/7/joints/WristRight', [1.0, 2.0, 1e9, 'Tracked'])
             client.send_message('/skeleton/7', [1.0])
-            frames = wait_for(source, 1)
+            frames = poll_frames(source, 1)
             deadline = time.monotonic() + 2.0
             while source.throttle.dropped < 6 and time.monotonic() < deadline:
                 time.sleep(0.01)

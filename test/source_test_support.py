@@ -1,0 +1,27 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What the network-source tests share: collecting the frames a source receives."""
+
+import time
+
+
+def poll_frames(source, count: int, timeout: float = 5.0) -> list:
+    """Poll ``source`` until it returned ``count`` frames or ``timeout`` s passed; return them."""
+    frames = []
+    deadline = time.monotonic() + timeout
+    while len(frames) < count and time.monotonic() < deadline:
+        frames.extend(source.poll())
+        time.sleep(0.01)
+    return frames
