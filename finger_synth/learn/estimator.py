@@ -188,8 +188,12 @@ class FingerEstimator:
         self._n_hand = n_hand
         self._plain_means = np.ascontiguousarray(model.means_[:, n_hand:])
         self._rest_fingers = self._plain_means.mean(axis=0)
-        self._phase_submodels = [np.flatnonzero(model.submodel_phase_ == p)
+        # Decisions are taken in the original sub-model order (ties as without sorting).
+        self._phase_submodels = [np.flatnonzero(hhmm.submodel_phase_ == p)
                                  for p in range(N_PHASES)]
+        self._all_submodels = np.arange(hhmm.n_submodels_)
+        self._submodel_rank = np.argsort(self._submodel_order)
+        self._state_original_submodel = self._submodel_order[model.state_submodel_]
         span = np.maximum(model.submodel_length_ - 1, 1)[model.state_submodel_]
         self._position = (np.arange(model.n_states_) -
                           model.submodel_start_[model.state_submodel_]) / span
@@ -300,22 +304,25 @@ class FingerEstimator:
         alpha = self._alpha if self._alpha is not None else model._start
         if active is None:
             submodel_posterior = np.add.reduceat(alpha, model.submodel_start_)
+            if not self._identity_order:
+                original = np.empty_like(submodel_posterior)
+                original[self._submodel_order] = submodel_posterior
+                submodel_posterior = original
+            phase_posterior = np.bincount(self.hhmm.submodel_phase_, submodel_posterior,
+                                          minlength=N_PHASES)
         else:
-            submodel_posterior = np.bincount(model.state_submodel_[active], alpha[active],
+            mass = alpha[active]
+            phase_posterior = np.bincount(model.state_phase_[active], mass, minlength=N_PHASES)
+            submodel_posterior = np.bincount(self._state_original_submodel[active], mass,
                                              minlength=model.n_submodels_)
-        phase_posterior = np.bincount(model.submodel_phase_, submodel_posterior,
-                                      minlength=N_PHASES)
         phase_score, submodel_score = self._decision_scores(phase_posterior,
                                                             submodel_posterior, valid)
         phase = int(phase_score.argmax())
         candidates = self._phase_submodels[phase]
-        if candidates.size:
-            submodel = int(candidates[submodel_score[candidates].argmax()])
-        else:
-            # Ties broken by the original sub-model order, as without sorting.
-            original = np.empty_like(submodel_score)
-            original[self._submodel_order] = submodel_score
-            submodel = int(np.argsort(self._submodel_order)[int(original.argmax())])
+        if candidates.size == 0:
+            candidates = self._all_submodels
+        original_submodel = int(candidates[submodel_score[candidates].argmax()])
+        submodel = int(self._submodel_rank[original_submodel])
         first = int(model.submodel_start_[submodel])
         stop = first + int(model.submodel_length_[submodel])
         own_mass = alpha[first:stop]
@@ -333,13 +340,9 @@ class FingerEstimator:
         else:
             fingers = (self._previous.copy() if self._previous is not None
                        else self._rest_fingers.copy())
-        if not self._identity_order:
-            original = np.empty_like(submodel_posterior)
-            original[self._submodel_order] = submodel_posterior
-            submodel_posterior = original
         return EstimatorOutput(
             fingers=fingers, phase_posterior=phase_posterior, phase=phase,
-            submodel=int(self._submodel_order[submodel]),
+            submodel=original_submodel,
             label=str(model.submodel_label_[submodel]), progress=progress,
             log_likelihood=log_likelihood, valid=valid,
             submodel_posterior=submodel_posterior, n_active=n_active)
