@@ -51,6 +51,10 @@ def format_rate_table(report):
                  % ('paper as reported', PAPER_RATE * 100))
     lines.append('%-24s %7.1f %%   (offline; as the paper reports it)'
                  % ('Joerg et al. 2012', JOERG_RATE * 100))
+    if report.get('hand_votes'):
+        lines.append('rate: hand votes %s (REPORT.json decision_rule)'
+                     % ('weighted by engagement' if report['hand_votes'] == 'engagement'
+                        else 'added unweighted'))
     return '\n'.join(lines)
 
 
