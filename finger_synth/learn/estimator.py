@@ -271,7 +271,8 @@ class FingerEstimator:
         peak = weights.max() if n_active else -np.inf
         if not math.isfinite(peak):
             return self._missing()
-        scaled = np.exp(weights - peak, out=weights)
+        weights -= peak
+        scaled = np.exp(weights, out=weights)
         total = scaled.sum()
         if active is None:
             scaled /= total
@@ -384,8 +385,8 @@ class FingerEstimator:
         if end == start or total <= 0:
             start, weight = 0, alpha
             total = weight.sum()
-        used = np.flatnonzero(weight)
-        if used.size <= _DENSE_SHARE * weight.shape[0]:
+        if np.count_nonzero(weight) <= _DENSE_SHARE * weight.shape[0]:
+            used = np.flatnonzero(weight)
             return weight[used] @ self._state_means(h, used + start) / total
         if self.regression:
             return model.weighted_conditional_mean(h, weight, start) / total
