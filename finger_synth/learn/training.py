@@ -307,7 +307,9 @@ def read_labels(path):
     Returns
     -------
     dict[str, list[tuple[str, int, int]]]
-        Take stem -> [(class, start_frame, end_frame)] at the BVH's rate, ends inclusive.
+        Take stem -> [(class, start_frame, end_frame)] at the BVH's rate, ends inclusive
+        (the convention :mod:`finger_synth.corpus.generator` writes: a take's rows tile it,
+        each starting at the previous ``end_frame + 1``).
 
     """
     path = Path(path)
