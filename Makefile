@@ -11,7 +11,7 @@ test:
 
 # DEMO_ARGS: extra demo arguments (e.g. DEMO_ARGS=--quick).
 demo: setup
-	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( ($$$$ % 100) + 101 ))} .venv/bin/python -m finger_synth demo --out out/demo $(DEMO_ARGS)
+	OPENBLAS_NUM_THREADS=1 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( ($$$$ % 100) + 101 ))} .venv/bin/python -m finger_synth demo --out out/demo $(DEMO_ARGS)
 
 lint:
 	scripts/run_tests.sh -m linter

@@ -15,12 +15,14 @@
 """The three evaluation figures are written as readable PNGs."""
 
 from finger_synth.evaluation import plots
-import imageio.v3 as iio
 import numpy as np
+from PIL import Image
 
 
 def _is_png_with_ink(path, min_size):
-    image = iio.imread(path)
+    with Image.open(path) as png:
+        assert png.format == 'PNG'
+        image = np.asarray(png.convert('RGBA'))
     assert image.shape[0] >= min_size[0] and image.shape[1] >= min_size[1]
     # Something was drawn: many distinct colours, not a blank canvas.
     return len(np.unique(image.reshape(-1, image.shape[-1]), axis=0)) > 20

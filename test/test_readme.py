@@ -44,7 +44,7 @@ REDUCED = [
                                                '--reference-frames 5'),
     (r'--seconds 15', '--seconds 2'),
     (r'--duration 10', '--duration 6'),
-    (r'replay out/rep01_bag --rate 1.0$', 'replay out/rep01_bag --rate 8.0'),
+    (r'replay out/rep01_bag --rate 1.0', 'replay out/rep01_bag --rate 8.0'),
 ]
 
 
