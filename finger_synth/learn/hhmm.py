@@ -43,9 +43,9 @@ per frame ('tied_phase': one per phase block when the sub-models are sorted by p
 ``sorted_by_phase``); ``'diag'`` is one (S, 2H) product; ``'full'`` needs one H x H product per
 state (S H^2 multiply-adds, done as one (S H, H) matrix-vector product), about H times the
 others (measured: 2.1 against 0.25 ms per frame at 10,240 states, all active). The finger
-regression (gain G and offset c of eq. 6) uses the per-state full joint covariance (``gain_type='state'``)
-or a pooled within-state joint covariance per sub-model (``gain_type='submodel'``, for very
-large models).
+regression (gain G and offset c of eq. 6) uses the per-state full joint covariance
+(``gain_type='state'``) or a pooled within-state joint covariance per sub-model
+(``gain_type='submodel'``, for very large models).
 """
 
 from dataclasses import dataclass, field
