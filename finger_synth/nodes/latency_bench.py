@@ -245,9 +245,13 @@ def main(argv=None) -> int:
                           file=sys.stderr, flush=True)
                     results.append(probe.run(warmup=args.warmup))
                 finally:
-                    executor.shutdown()
-                    probe.node.destroy_node()
+                    # Node process first, then the spin thread is joined before its node goes:
+                    # destroying a node under a spinning executor can leave the spin thread
+                    # busy-looping with the GIL, which starved the wait for the child here.
                     stop_node_process(process)
+                    executor.shutdown()
+                    thread.join(timeout=10.0)
+                    probe.node.destroy_node()
                     log.close()
         finally:
             rclpy.shutdown(context=context)
