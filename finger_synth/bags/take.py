@@ -42,7 +42,8 @@ from finger_synth.motion.mapping import resolve_mapping
 from finger_synth.motion.resample import resample
 from finger_synth.sensor.projection import CameraPose, project_to_sensor
 from finger_synth.sensor.simulator import KINECT_RATE, SensorNoise, SimulatedSensor
-from finger_synth.sensor.tf_layout import DEFAULT_SENSOR_FRAME, skeleton_transforms
+from finger_synth.sensor.tf_layout import (DEFAULT_SENSOR_FRAME, hand_mount_transforms,
+                                           skeleton_transforms)
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -54,7 +55,6 @@ MARKER_TOPIC = '/skeleton_markers'
 TRACKING_TOPIC = '/body_tracking'
 # The bridge's default sensor mount (kinect_bridge parameter mount_xyz).
 DEFAULT_MOUNT_XYZ = (0.0, 0.0, 1.0)
-IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 HANDS = ('left', 'right')
 
 
@@ -90,22 +90,6 @@ def mount_transform(world_frame, sensor_frame, xyz, rpy):
     """
     quaternion = Rotation.from_euler('xyz', np.asarray(rpy, dtype=float)).as_quat()
     return (world_frame, sensor_frame, np.asarray(xyz, dtype=float).reshape(3), quaternion)
-
-
-def hand_mount_transforms(sensor_frame, body_id, prefix=''):
-    """
-    Return the bridge's static attachments of the hand URDF of one body.
-
-    ``sensor_frame -> body_<id>/hands_root`` and ``wrist_<side>_<id> -> body_<id>/<lh|rh>_mount``,
-    all identity, so that robot_state_publisher's hand links follow the performer's wrists.
-    """
-    hand = f'body_{int(body_id)}/'
-    zero = np.zeros(3)
-    transforms = [(sensor_frame, hand + 'hands_root', zero, IDENTITY)]
-    for side, short in (('left', 'lh'), ('right', 'rh')):
-        transforms.append((f'{prefix}wrist_{side}_{int(body_id)}', f'{hand}{short}_mount', zero,
-                           IDENTITY))
-    return transforms
 
 
 def ground_truth(motion, mapping, rate=KINECT_RATE):
