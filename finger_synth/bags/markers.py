@@ -17,22 +17,17 @@ The bridge's skeleton markers and tracking report, built without rclpy for bags.
 
 Same content as ``kinect_bridge`` publishes (bones as one LINE_LIST in namespace ``bones``,
 joints as one SPHERE_LIST in ``joints`` with inferred joints in orange, marker id = body id,
-per-body colour, 0.25 s lifetime; the tracking states as a DiagnosticArray), from the same
+per-body colour and lifetime; the tracking states as a DiagnosticArray), from the same
 pure functions of :mod:`finger_synth.sensor.tf_layout`, so markers and TF frames coincide.
 """
 
 from finger_synth.bags import messages
 from finger_synth.sensor.kinect import TrackingState
-from finger_synth.sensor.tf_layout import skeleton_lines, tracking_key_values
+from finger_synth.sensor.tf_layout import (BODY_COLOURS, BONE_WIDTH, INFERRED_COLOUR,
+                                           JOINT_DIAMETER, MARKER_LIFETIME_S, skeleton_lines,
+                                           tracking_key_values)
 import numpy as np
 
-# The bridge's per-body colours and marker sizes (finger_synth/nodes/kinect_bridge.py).
-BODY_COLOURS = ((0.2, 0.6, 1.0), (0.3, 0.9, 0.3), (1.0, 0.4, 0.4), (0.9, 0.9, 0.2),
-                (0.8, 0.4, 1.0), (0.2, 0.9, 0.9))
-INFERRED_COLOUR = (1.0, 0.55, 0.0, 1.0)
-BONE_WIDTH = 0.02  # metres
-JOINT_DIAMETER = 0.04  # metres
-LIFETIME_S = 0.25
 DIAGNOSTIC_OK = 0
 DIAGNOSTIC_WARN = 1
 
@@ -61,10 +56,10 @@ def skeleton_markers(stamp_ns, frame, sensor_frame):
     return [
         messages.marker(stamp_ns, sensor_frame, 'bones', frame.body_id,
                         messages.MARKER_LINE_LIST, bones.reshape(-1, 3), BONE_WIDTH, colour,
-                        LIFETIME_S),
+                        MARKER_LIFETIME_S),
         messages.marker(stamp_ns, sensor_frame, 'joints', frame.body_id,
                         messages.MARKER_SPHERE_LIST, np.reshape(joints, (-1, 3)),
-                        JOINT_DIAMETER, colour, LIFETIME_S, colours=colours),
+                        JOINT_DIAMETER, colour, MARKER_LIFETIME_S, colours=colours),
     ]
 
 

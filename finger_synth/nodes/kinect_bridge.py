@@ -52,8 +52,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from finger_synth.nodes.parameters import declare_parameters
 from finger_synth.nodes.tf_qos import TF_QOS, TF_STATIC_QOS
 from finger_synth.sensor.kinect import TrackingState
-from finger_synth.sensor.tf_layout import (hand_mount_transforms, skeleton_lines,
-                                           skeleton_transforms, tracking_key_values)
+from finger_synth.sensor.tf_layout import (BODY_COLOURS, BONE_WIDTH, hand_mount_transforms,
+                                           INFERRED_COLOUR, JOINT_DIAMETER, MARKER_LIFETIME_S,
+                                           skeleton_lines, skeleton_transforms,
+                                           tracking_key_values)
 from finger_synth.sources.azure_kinect import AzureKinectSource, DEPTH_FRAME
 from finger_synth.sources.base import SourceError, WarningThrottle
 from finger_synth.sources.file_source import FileSource
@@ -111,13 +113,12 @@ PARAMETERS = {
     'warn_period': (5.0, 'dropped-input warnings are summarised this often, s'),
 }
 
-MARKER_LIFETIME = Duration(sec=0, nanosec=300_000_000)
+MARKER_LIFETIME = Duration(sec=0, nanosec=int(round(MARKER_LIFETIME_S * 1e9)))
 # Paced sources are polled this many times per frame period, so that a frame leaves at most
 # a quarter period after it is due.
 POLLS_PER_FRAME = 4
-_BODY_COLOURS = ((0.2, 0.6, 1.0), (0.3, 0.9, 0.3), (1.0, 0.4, 0.4), (0.9, 0.9, 0.2),
-                 (0.8, 0.4, 1.0), (0.2, 0.9, 0.9))
-_INFERRED_COLOUR = ColorRGBA(r=1.0, g=0.55, b=0.0, a=1.0)
+_INFERRED_COLOUR = ColorRGBA(r=INFERRED_COLOUR[0], g=INFERRED_COLOUR[1], b=INFERRED_COLOUR[2],
+                             a=INFERRED_COLOUR[3])
 
 
 class StartupError(RuntimeError):
@@ -387,15 +388,15 @@ class KinectBridge(Node):
 
     def _body_markers(self, frame, stamp) -> list:
         bones, joints, states = skeleton_lines(frame)
-        r, g, b = _BODY_COLOURS[frame.body_id % len(_BODY_COLOURS)]
+        r, g, b = BODY_COLOURS[frame.body_id % len(BODY_COLOURS)]
         colour = ColorRGBA(r=r, g=g, b=b, a=1.0)
         lines = Marker(type=Marker.LINE_LIST, action=Marker.ADD, ns='bones', id=frame.body_id,
                        lifetime=MARKER_LIFETIME, color=colour)
-        lines.scale.x = 0.02
+        lines.scale.x = BONE_WIDTH
         lines.points = [_point(p) for p in bones.reshape(-1, 3)]
         spheres = Marker(type=Marker.SPHERE_LIST, action=Marker.ADD, ns='joints',
                          id=frame.body_id, lifetime=MARKER_LIFETIME, color=colour)
-        spheres.scale.x = spheres.scale.y = spheres.scale.z = 0.04
+        spheres.scale.x = spheres.scale.y = spheres.scale.z = JOINT_DIAMETER
         spheres.points = [_point(p) for p in joints]
         spheres.colors = [_INFERRED_COLOUR if s == TrackingState.INFERRED else colour
                           for s in states]

@@ -236,6 +236,15 @@ def tracking_from_key_values(pairs: Iterable[tuple[str, str]]) -> np.ndarray:
     return states
 
 
+# How the bridge draws a skeleton in RViz; the bag writer draws it the same way.
+BODY_COLOURS = ((0.2, 0.6, 1.0), (0.3, 0.9, 0.3), (1.0, 0.4, 0.4), (0.9, 0.9, 0.2),
+                (0.8, 0.4, 1.0), (0.2, 0.9, 0.9))  # RGB per body id (modulo)
+INFERRED_COLOUR = (1.0, 0.55, 0.0, 1.0)  # RGBA of joints the sensor only inferred
+BONE_WIDTH = 0.02  # metres
+JOINT_DIAMETER = 0.04  # metres
+MARKER_LIFETIME_S = 0.3  # a body that stops being tracked disappears after this
+
+
 def skeleton_lines(frame: SensorFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     Return the drawable skeleton of one body in the REP 103 sensor frame.
