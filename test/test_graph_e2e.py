@@ -161,10 +161,13 @@ def run(material, tmp_path_factory):
         stop_logged_node(synth)
     logs_text = (logs / 'synth.log').read_text() + (logs / 'bridge.log').read_text()
     assert states, 'no JointState from the node:\n' + logs_text
-    # The window: from the node's first answer to the last TF frame it had time to answer.
-    first = states[0][0]
+    # The window: from the node's first answer to a frame this test saw (the node may match
+    # the bridge before this listener does) to the last TF frame it had time to answer.
     tf_stamps = [stamp for stamp, _ in tf]
-    assert first in tf_stamps, 'the node answered a frame this test did not see'
+    seen = set(tf_stamps)
+    answers_to_seen = [s[0] for s in states if s[0] in seen]
+    assert answers_to_seen, 'the node answered none of the frames this test saw'
+    first = answers_to_seen[0]
     answered = {s[0] for s in states}
     window = list(tf[tf_stamps.index(first):])
     while window and window[-1][0] not in answered:
