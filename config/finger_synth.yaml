@@ -19,10 +19,12 @@ finger_synth_node:
     status_topic: /finger_synth/status
     # Status per body at most this often, and on every mode change (0: every frame).
     status_rate: 10.0
-    # Estimator read-out (likeliest, submodel, mixture) and its smoothing across sub-model
-    # switches in frames (both the estimator's own defaults).
-    estimator_output: likeliest
-    switch_smoothing: 2.0
+    # Estimator read-out (likeliest, submodel, mixture), how h_t moves the finger means (none,
+    # state, pooled) and the smoothing across sub-model switches in frames: the evaluated
+    # defaults (finger_synth.learn.readout_defaults.READOUT).
+    estimator_output: submodel
+    estimator_regression: none
+    switch_smoothing: 1.0
     # Critically damped follower of the estimator's output, frames (0: none), and the share of
     # the target's velocity fed forward into it (1: no lag on a ramp).
     follow_time: 3.0

@@ -27,9 +27,9 @@ from finger_synth.evaluation.synthetic import make_synthetic_hhmm
 from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
 from finger_synth.learn.model import FingerModel
 from finger_synth.learn.model_file import save_model
+from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.synthesis.joint_limits import read_joint_limits
-from finger_synth.synthesis.synthesizer import FOLLOW_FEEDFORWARD, FOLLOW_TIME
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
 import numpy as np
 
@@ -92,7 +92,7 @@ def spin_until(executor, predicate, timeout: float = 5.0) -> bool:
     return predicate()
 
 
-def core_estimates(model, frames, sides=SIDES, output='likeliest', clip_names=None):
+def core_estimates(model, frames, sides=SIDES, output=READOUT['output'], clip_names=None):
     """
     Run the core estimator on ``frames`` as the node should, without the node's machinery.
 
@@ -119,9 +119,8 @@ def core_estimates(model, frames, sides=SIDES, output='likeliest', clip_names=No
     columns = []
     for side in sides:
         stream = HandFeatureStream(side, spec)
-        # The node's defaults switch the estimator's output follower on.
-        estimator = model.estimator(side, output=output, follow_time=FOLLOW_TIME,
-                                    follow_feedforward=FOLLOW_FEEDFORWARD)
+        # The node's defaults are the evaluated read-out.
+        estimator = model.estimator(side, **dict(READOUT, output=output))
         columns.append(np.array([estimator.filter(stream.update(f)).fingers for f in frames]))
     out = np.concatenate(columns, axis=1)
     if clip_names is None:

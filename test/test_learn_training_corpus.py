@@ -17,6 +17,7 @@
 from finger_synth.corpus.generator import default_takes, generate_corpus
 from finger_synth.learn import training
 from finger_synth.learn.features import hand_features, HandFeatureSpec
+from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.sensor.simulator import SensorNoise, SimulatedSensor
 import numpy as np
 import pytest
@@ -42,7 +43,7 @@ def _scores(model, take, side, skeleton, mean_pose):
     """RMS finger error over the mean pose's, and the share of labelled frames named right."""
     spec = HandFeatureSpec.from_dict(model.feature_spec)
     index = np.searchsorted(take.skeleton.times, skeleton.times - 1e-9)
-    out = model.estimator(side).filter_batch(hand_features(skeleton, side, spec))
+    out = model.estimator(side, **READOUT).filter_batch(hand_features(skeleton, side, spec))
     truth = take.fingers[side][index]
     ratio = (np.sqrt(np.mean((out.fingers - truth) ** 2))
              / np.sqrt(np.mean((mean_pose - truth) ** 2)))
@@ -66,9 +67,11 @@ def test_estimates_reproduce_the_training_takes(corpus_model, corpus_takes):
     # The bounds, RMS finger error as a share of the mean pose's on the same frames (the
     # best constant output; an estimator ignoring the arm scores 1.0 or worse), and the share
     # of labelled frames whose output came from a sub-model of the right class (chance:
-    # 1/8). Measured when this test was written: right 0.21-0.25 and 77-80 %, left (which
-    # moves less, so its fingers vary less) 0.28-0.45; through the simulated sensor, right
-    # 0.29-0.62. The bounds leave room for a retune, none for a pipeline that lost the arm.
+    # 1/8), with the shipped read-out. Measured with the training defaults of today: right
+    # 0.28-0.34 and 72-77 %, left (which moves less, so its fingers vary less) 0.29-0.55;
+    # through the simulated sensor, right 0.39-0.82 (one take of three trained on is little:
+    # the held-out figures of the evaluation chose these defaults). The bounds leave room for
+    # a retune, none for a pipeline that lost the arm.
     mean_pose = {side: np.concatenate([t.fingers[side] for t in corpus_takes]).mean(axis=0)
                  for side in ('left', 'right')}
     for k, take in enumerate(corpus_takes):
@@ -79,4 +82,4 @@ def test_estimates_reproduce_the_training_takes(corpus_model, corpus_takes):
         assert ratio < 0.6, (take.name, ratio)
         noisy = SimulatedSensor(SensorNoise(), seed=k).apply(take.skeleton)
         ratio, _ = _scores(corpus_model, take, 'right', noisy, mean_pose['right'])
-        assert ratio < 0.75, (take.name, ratio)
+        assert ratio < 0.9, (take.name, ratio)

@@ -234,19 +234,36 @@ def test_wrong_typed_parameters_are_taken_or_refused_by_name(context, model_file
                 Parameter('model_path', value=str(model_file)), bad])
 
 
-def test_node_parameters_default_to_the_estimators_own():
-    import inspect
-    from finger_synth.learn.estimator import FingerEstimator
-    defaults = inspect.signature(FingerEstimator.__init__).parameters
-    assert finger_synth_node.PARAMETERS['estimator_output'][0] == defaults['output'].default
-    assert finger_synth_node.PARAMETERS['switch_smoothing'][0] == defaults['smoothing'].default
+def test_node_and_training_defaults_are_the_evaluated_settings():
+    # What the README's tables measure (evaluation.methods) is what a user runs: the node's
+    # read-out parameters and the training defaults behind `finger_synth train`.
+    from finger_synth.evaluation.methods import OURS_ESTIMATOR, OURS_TRAINING
+    from finger_synth.learn.readout_defaults import REGRESSION_MODES
+    from finger_synth.learn.training import TrainingParams
+    table = finger_synth_node.PARAMETERS
+    assert table['estimator_output'][0] == OURS_ESTIMATOR['output']
+    assert REGRESSION_MODES[table['estimator_regression'][0]] == OURS_ESTIMATOR['regression']
+    assert table['switch_smoothing'][0] == OURS_ESTIMATOR['smoothing']
+    assert table['follow_time'][0] == OURS_ESTIMATOR['follow_time'] > 0
+    assert table['follow_feedforward'][0] == OURS_ESTIMATOR['follow_feedforward']
+    assert TrainingParams(**OURS_TRAINING) == TrainingParams()
 
 
-def test_the_node_follows_its_output_as_the_evaluated_settings_do():
-    from finger_synth.evaluation.methods import OURS_ESTIMATOR
-    assert finger_synth_node.PARAMETERS['follow_time'][0] == OURS_ESTIMATOR['follow_time'] > 0
-    assert (finger_synth_node.PARAMETERS['follow_feedforward'][0]
-            == OURS_ESTIMATOR['follow_feedforward'])
+def test_the_node_runs_the_regression_it_is_given(context, model_file):
+    from finger_synth.learn.readout_defaults import REGRESSION_MODES
+    for word in ('none', 'state', 'pooled'):
+        node = finger_synth_node.FingerSynthNode(context=context, parameter_overrides=[
+            Parameter('model_path', value=str(model_file)),
+            Parameter('estimator_regression', value=word)])
+        try:
+            estimator = node.synthesizer._new_hand('right').estimator
+            assert estimator.regression == REGRESSION_MODES[word]
+        finally:
+            node.destroy_node()
+    with pytest.raises(StartupError, match='estimator_regression'):
+        finger_synth_node.FingerSynthNode(context=context, parameter_overrides=[
+            Parameter('model_path', value=str(model_file)),
+            Parameter('estimator_regression', value='ridge')])
 
 
 def test_a_model_file_with_unusable_joint_names_is_a_start_up_error(context, tmp_path):

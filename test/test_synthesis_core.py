@@ -26,6 +26,7 @@ import math
 from finger_synth.evaluation.synthetic import make_synthetic_hhmm, waving_frames
 from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.model import FingerModel
+from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.sensor.kinect import JOINT_INDEX
 from finger_synth.sensor.tf_layout import frame_from_transforms, skeleton_transforms
@@ -82,7 +83,7 @@ def as_received(frame):
     return frame_from_transforms(plain, frame.body_id, time=stamp_of(frame) * 1e-9)
 
 
-def reference(model, frames, side, output='likeliest'):
+def reference(model, frames, side, output=READOUT['output']):
     """Return the core estimator on the frames as the node receives them (one hand)."""
     return core_estimates(model, [as_received(f) for f in frames], (side,), output)
 

@@ -34,6 +34,7 @@ from finger_synth.evaluation import baselines
 from finger_synth.evaluation import scoring
 from finger_synth.learn.features import hand_features
 from finger_synth.learn.features import HandFeatureStream
+from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.learn.training import fitted_spec
 from finger_synth.learn.training import PAPER_PARAMS
 from finger_synth.learn.training import train_takes
@@ -50,17 +51,17 @@ PAPER_TRAINING = json.loads(json.dumps(PAPER_PARAMS))
 PAPER_ESTIMATOR = {'output': 'likeliest', 'smoothing': 0.0, 'likelihood_window': 1.0,
                    'regression': True}
 # Our settings when no tuning runs (``--tune none``), and the training of the unsmoothed
-# row; picked on development corpora of other seeds (7, 8), see tuning.DEFAULT_TRAINING_GRID
-# and DEFAULT_RUNTIME_GRID (no regression on h_t: as accurate, a third of the jerk). The
-# read-out follower (FingerEstimator follow_time, follow_feedforward) and a shorter switch
-# smoothing were chosen on the joerg and solo corpora of seed 0 (kfold:3): jerk ratio 54 -> 18
-# (joerg) and 12 -> 1.1 (solo) for +0.2 deg RMSE at the same lag. The switch smoothing is what
-# lags (3 frames with 2, 1.5 to 2 without); the follower without feed-forward costs 2 frames
-# of lag per frame of time constant, with full feed-forward none on a ramp.
-OURS_TRAINING = {'cluster_wrist_weight': 6.0,
-                 'hhmm': {'covariance_type': 'full', 'reg_rel': 1.0}}
-OURS_ESTIMATOR = {'output': 'submodel', 'smoothing': 1.0, 'regression': False,
-                  'follow_time': 3.0, 'follow_feedforward': 1.0}
+# row: what ``finger_synth train`` and the node ship, TrainingParams' own defaults and
+# readout_defaults.READOUT (a test holds them equal), so that the tables measure what a user
+# runs. The training was picked on development corpora of other seeds (7, 8), see
+# tuning.DEFAULT_TRAINING_GRID; the read-out's reasons are in readout_defaults. The read-out
+# follower (FingerEstimator follow_time, follow_feedforward) and a shorter switch smoothing
+# were chosen on the joerg and solo corpora of seed 0 (kfold:3): jerk ratio 54 -> 18 (joerg)
+# and 12 -> 1.1 (solo) for +0.2 deg RMSE at the same lag. The switch smoothing is what lags
+# (3 frames with 2, 1.5 to 2 without); the follower without feed-forward costs 2 frames of lag
+# per frame of time constant, with full feed-forward none on a ramp.
+OURS_TRAINING = {}
+OURS_ESTIMATOR = dict(READOUT)
 
 
 def stream_features(sensor, side, spec):

@@ -226,12 +226,12 @@ def _merge(into, score):
 
 # What the default tuner searches (kept small: every training setting costs one model per
 # inner fold, every runtime setting one pass over the inner held-out takes). The candidates
-# were picked on a development corpus of another seed (7), never on an evaluated one: a
-# heavier wrist trajectory in the clustering vectors, with the training default or a
-# doubled relative variance floor.
+# were picked on a development corpus of another seed (7), never on an evaluated one: the
+# training defaults (a heavy wrist trajectory in the clustering vectors, relative variance
+# floor 1), or the same with half the floor.
 DEFAULT_TRAINING_GRID = [
-    {'cluster_wrist_weight': 6.0},
-    {'cluster_wrist_weight': 6.0, 'hhmm': {'covariance_type': 'full', 'reg_rel': 1.0}},
+    {},
+    {'hhmm': {'covariance_type': 'full', 'reg_rel': 0.5}},
 ]
 # Runtime: equation 9 over the likeliest phase or the likeliest sub-model alone, each with or
 # without the per-state regression on h_t (without: the state's finger mean). On the seed-7

@@ -30,7 +30,7 @@ Defaults that depart from the paper (each a :class:`TrainingParams` field; ``PAP
 restores the paper's choices): smoothed position features instead of velocities (sensor
 jitter), the wrist trajectory beside the fingers in the clustering vectors, k raised to
 explain 97 % of the variance, members' own fingers in the state statistics, and full hand
-covariances with a relative floor of 0.5 in the HHMM. How each fares against the paper's
+covariances with a relative floor of 1 in the HHMM. How each fares against the paper's
 choices is measured by the ``evaluate`` command (README, "Evaluation and benchmarks").
 
 Labels (read by :mod:`~finger_synth.learn.takes`): a segment is labelled with the class of
@@ -62,8 +62,9 @@ from finger_synth.motion.sides import hand_sides, SIDES
 import numpy as np
 
 # Full hand covariances and a generous relative floor: with the diagonal default and 0.02
-# the estimator did no better than the mean pose on the default corpus's training takes.
-DEFAULT_HHMM = {'covariance_type': 'full', 'reg_rel': 0.5}
+# the estimator did no better than the mean pose on the default corpus's training takes; a
+# floor of 1 (against 0.5) won the tuner's inner folds on the development corpora.
+DEFAULT_HHMM = {'covariance_type': 'full', 'reg_rel': 1.0}
 # The paper's method as written, for comparison (pass as ``params``): its h_t (directions
 # and velocities, no smoothing), finger-only clustering with k at the elbow, one finger output
 # per cluster, and the HHMM's own defaults.
@@ -181,7 +182,7 @@ class TrainingParams:
     cluster_length: int = 16
     fallback_variance: float = 0.8
     min_variance: float = 0.97
-    cluster_wrist_weight: float = 3.0
+    cluster_wrist_weight: float = 6.0
     member_fingers: str = 'own'
     seed: int = 0
     feature_groups: tuple = DEFAULT_GROUPS

@@ -23,16 +23,12 @@ and :func:`resolve_hands` decides which hands a model can give.
 
 from finger_synth.learn.estimator import OUTPUT_MODES
 from finger_synth.learn.model_file import load_model
+from finger_synth.learn.readout_defaults import READOUT, regression_mode, REGRESSION_MODES
 from finger_synth.motion.sides import HANDS
 from finger_synth.synthesis.easing import Fallback, ShaperConfig
 from finger_synth.synthesis.joint_limits import read_joint_limits
-from finger_synth.synthesis.synthesizer import (FingerSynthesizer, FOLLOW_FEEDFORWARD, FOLLOW_TIME,
-                                                SynthesisConfig)
+from finger_synth.synthesis.synthesizer import FingerSynthesizer, SynthesisConfig
 
-# The estimator's settings default to FingerEstimator's own (test_node_params holds them
-# equal), so that the node computes what the core does unless told otherwise.
-ESTIMATOR_OUTPUT = 'likeliest'
-SWITCH_SMOOTHING = 2.0
 # A status per body and frame cost as much as the JointState; a tenth of a second still shows
 # phase and progress live, and mode changes go out at once whatever the rate.
 STATUS_RATE = 10.0
@@ -52,12 +48,16 @@ PARAMETERS = {
     'status_topic': ('/finger_synth/status', 'diagnostic_msgs/DiagnosticArray of the bodies'),
     'status_rate': (STATUS_RATE, 'status per body at most this often, and on every mode '
                     'change, Hz (0: every frame)'),
-    'estimator_output': (ESTIMATOR_OUTPUT, 'finger read-out: ' + ', '.join(OUTPUT_MODES)),
-    'switch_smoothing': (SWITCH_SMOOTHING,
+    # The read-out defaults are the evaluated ones (learn.readout_defaults.READOUT).
+    'estimator_output': (READOUT['output'], 'finger read-out: ' + ', '.join(OUTPUT_MODES)),
+    'estimator_regression': (regression_mode(READOUT['regression']),
+                             'finger means moved by h_t: ' + ', '.join(REGRESSION_MODES)
+                             + " (none: the states' own, state: per state, pooled: one gain)"),
+    'switch_smoothing': (READOUT['smoothing'],
                          "estimator's smoothing across sub-model switches, frames"),
-    'follow_time': (FOLLOW_TIME, "estimator's critically damped output follower, frames "
-                    '(0: none)'),
-    'follow_feedforward': (FOLLOW_FEEDFORWARD,
+    'follow_time': (READOUT['follow_time'], "estimator's critically damped output follower, "
+                    'frames (0: none)'),
+    'follow_feedforward': (READOUT['follow_feedforward'],
                            "share 0..1 of the target's velocity fed forward into the follower"),
     'smoothing_time_constant': (0.0, 'exponential output smoothing, s (0: none)'),
     'fallback': ('ease', 'when input is lost or invalid: ' + ', '.join(f.value for f in Fallback)),
@@ -104,6 +104,7 @@ def config_from_parameters(values: dict, hands: str, joint_limits: dict) -> Synt
         hands=hands, body_ids=tuple(values['body_ids']), max_bodies=values['max_bodies'],
         sensor_frame=values['sensor_frame'], frame_prefix=values['frame_prefix'],
         estimator_output=values['estimator_output'],
+        estimator_regression=values['estimator_regression'],
         switch_smoothing=values['switch_smoothing'], follow_time=values['follow_time'],
         follow_feedforward=values['follow_feedforward'], shaper=shaper,
         incomplete_wait=values['incomplete_wait'], lost_timeout=values['lost_timeout'],

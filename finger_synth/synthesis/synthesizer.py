@@ -26,6 +26,7 @@ from typing import Iterable
 
 from finger_synth.learn.estimator import OUTPUT_MODES
 from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
+from finger_synth.learn.readout_defaults import READOUT, regression_mode, REGRESSION_MODES
 from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.kinect import JOINT_INDEX, SNAKE_NAMES
@@ -46,21 +47,15 @@ def required_tf_joints(spec: HandFeatureSpec, sides: Iterable[str]) -> frozenset
     return frozenset(SNAKE_NAMES[JOINT_INDEX[name]] for name in spec.required_joints(sides))
 
 
-# The estimator's read-out follower is off in FingerEstimator (its exact-recursion contract)
-# and on in the node, as in the evaluated settings (evaluation.methods.OURS_ESTIMATOR; a test
-# holds them equal): it cut the jerk ratio 3 to 10 times for about 0.2 deg of error.
-FOLLOW_TIME = 3.0
-FOLLOW_FEEDFORWARD = 1.0
-
-
 @dataclasses.dataclass
 class SynthesisConfig:
     """
     Node behaviour that is not the model; every field is a node parameter of the same name.
 
     Times in seconds. ``body_ids`` empty follows every body; ``joint_limits`` maps a joint name
-    to (lower, upper) radians and clips the estimates (empty: no clipping);
-    ``switch_smoothing`` None keeps the estimator's default.
+    to (lower, upper) radians and clips the estimates (empty: no clipping). The estimator
+    fields default to the evaluated read-out, :data:`~finger_synth.learn.readout_defaults.READOUT`
+    (``estimator_regression`` a word of ``REGRESSION_MODES``).
     """
 
     hands: str = 'both'
@@ -68,10 +63,11 @@ class SynthesisConfig:
     max_bodies: int = 6
     sensor_frame: str = 'kinect_sensor'
     frame_prefix: str = ''
-    estimator_output: str = 'likeliest'
-    switch_smoothing: float | None = None
-    follow_time: float = FOLLOW_TIME
-    follow_feedforward: float = FOLLOW_FEEDFORWARD
+    estimator_output: str = READOUT['output']
+    estimator_regression: str = regression_mode(READOUT['regression'])
+    switch_smoothing: float = READOUT['smoothing']
+    follow_time: float = READOUT['follow_time']
+    follow_feedforward: float = READOUT['follow_feedforward']
     shaper: ShaperConfig = dataclasses.field(default_factory=ShaperConfig)
     incomplete_wait: float = 0.05
     lost_timeout: float = 0.25
@@ -84,7 +80,10 @@ class SynthesisConfig:
         if self.estimator_output not in OUTPUT_MODES:
             raise ValueError(f'estimator_output must be one of {OUTPUT_MODES}, got '
                              f"'{self.estimator_output}'")
-        if self.switch_smoothing is not None and not self.switch_smoothing >= 0:
+        if self.estimator_regression not in REGRESSION_MODES:
+            raise ValueError(f'estimator_regression must be one of {tuple(REGRESSION_MODES)}, '
+                             f"got '{self.estimator_regression}'")
+        if not self.switch_smoothing >= 0:
             raise ValueError(f'switch_smoothing must be >= 0 frames, got {self.switch_smoothing}')
         if not self.follow_time >= 0:
             raise ValueError(f'follow_time must be >= 0 frames, got {self.follow_time}')
@@ -233,12 +232,11 @@ class FingerSynthesizer:
         if limits:
             lower = np.array([limits.get(n, (-np.inf, np.inf))[0] for n in names], dtype=float)
             upper = np.array([limits.get(n, (-np.inf, np.inf))[1] for n in names], dtype=float)
-        options = {'output': self.config.estimator_output,
-                   'follow_time': self.config.follow_time,
-                   'follow_feedforward': self.config.follow_feedforward}
-        if self.config.switch_smoothing is not None:
-            options['smoothing'] = self.config.switch_smoothing
-        estimator = self.model.estimator(side, **options)
+        estimator = self.model.estimator(
+            side, output=self.config.estimator_output,
+            regression=REGRESSION_MODES[self.config.estimator_regression],
+            smoothing=self.config.switch_smoothing, follow_time=self.config.follow_time,
+            follow_feedforward=self.config.follow_feedforward)
         # The pose the EASE fallback heads for is the estimator's own (its output before the
         # first frame).
         relaxed = estimator.relaxed_pose

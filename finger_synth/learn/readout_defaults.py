@@ -1,0 +1,52 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The read-out finger_synth ships: one set of FingerEstimator options for every user.
+
+The evaluation's ``finger_synth`` method (:data:`finger_synth.evaluation.methods.OURS_ESTIMATOR`)
+and the synthesis node's parameter defaults are both this dict, so that what the README's
+tables measure is what a user runs. FingerEstimator's own keyword defaults stay the exact
+recursion of the paper's read-out (no follower), which the estimator's tests pin down.
+
+The node names the regression by a word, since a ROS parameter has one type:
+:data:`REGRESSION_MODES` maps it to FingerEstimator's ``regression`` value.
+"""
+
+# Chosen across the generated corpora of both styles and the real takes (README, evaluation):
+# the likeliest sub-model's states, their plain finger means (the per-state regression on h_t
+# passed sensor jitter through its gains: three times the jerk for no accuracy), a one-frame
+# switch smoothing, and a critically damped follower with full feed-forward (it bounds the
+# jerk of each step and follows a ramp without lag).
+READOUT = {'output': 'submodel', 'smoothing': 1.0, 'regression': False,
+           'follow_time': 3.0, 'follow_feedforward': 1.0}
+
+REGRESSION_MODES = {'none': False, 'state': True, 'pooled': 'pooled'}
+
+
+def regression_mode(value) -> str:
+    """
+    Return the word of :data:`REGRESSION_MODES` for a FingerEstimator ``regression`` value.
+
+    Raises
+    ------
+    ValueError
+        for a value FingerEstimator does not take.
+
+    """
+    for word, option in REGRESSION_MODES.items():
+        if value is option or (isinstance(value, str) and value == option):
+            return word
+    raise ValueError(f'regression: expected one of {tuple(REGRESSION_MODES.values())}, '
+                     f'got {value!r}')
