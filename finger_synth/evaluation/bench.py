@@ -65,11 +65,22 @@ def time_per_frame(step, stream, max_seconds=None, warmup=_WARMUP_FRAMES):
     """
     Call ``step(h)`` for each row of ``stream`` and time every call.
 
-    :param step: callable taking one (H,) hand frame.
-    :param stream: (T, H) hand frames; the first ``warmup`` calls are not timed.
-    :param max_seconds: stop early once the timed calls add up to this (at least 5 kept).
-    :param warmup: untimed calls (kept timed when the stream has no 5 frames beyond them).
-    :return: (n,) seconds per timed call.
+    Parameters
+    ----------
+    step : callable
+        Takes one (H,) hand frame.
+    stream : np.ndarray, shape (T, H)
+        Hand frames; the first ``warmup`` calls are not timed.
+    max_seconds : float, optional
+        Stop early once the timed calls add up to this, s (at least 5 kept).
+    warmup : int
+        Untimed calls (kept timed when the stream has no 5 frames beyond them).
+
+    Returns
+    -------
+    np.ndarray, shape (n,)
+        Seconds per timed call.
+
     """
     times = []
     spent = 0.0
@@ -91,14 +102,28 @@ def summarise(implementation, segments, states, frame_seconds, train_s, stream='
     """
     Return one BENCH.json row from per-frame times.
 
-    :param implementation: 'finger_synth', 'literal' or 'hmmlearn'.
-    :param segments: K sub-models.
-    :param states: S frame-states.
-    :param frame_seconds: (n,) seconds per frame.
-    :param train_s: seconds to build the model for this implementation.
-    :param stream: the input stream, one of :data:`STREAMS`.
-    :param active_states: mean states carrying mass per timed frame (default: all S).
-    :return: dict with exactly :data:`ROW_KEYS`.
+    Parameters
+    ----------
+    implementation : str
+        ``'finger_synth'``, ``'literal'`` or ``'hmmlearn'``.
+    segments : int
+        K sub-models.
+    states : int
+        S frame-states.
+    frame_seconds : array_like, shape (n,)
+        Seconds per frame.
+    train_s : float
+        Seconds to build the model for this implementation.
+    stream : str
+        The input stream, one of :data:`STREAMS`.
+    active_states : float, optional
+        Mean states carrying mass per timed frame (default: all S).
+
+    Returns
+    -------
+    dict
+        Exactly the keys of :data:`ROW_KEYS`.
+
     """
     frame_seconds = np.asarray(frame_seconds, dtype=float)
     return {
