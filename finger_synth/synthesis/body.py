@@ -95,18 +95,15 @@ class BodyResult:
 
 class HandPipeline:
     """
-    Feature stream, estimator and output shaper of one hand.
+    Estimator and output shaper of one hand (its features come from the body's stream).
 
-    ``stream`` has ``reset()`` and ``update(SensorFrame) -> (n_hand,)``; ``estimator`` has
-    ``reset()`` and ``filter(h) -> EstimatorOutput``; ``lower``/``upper`` (n_joints,) radians
-    clip the estimate (None: no clipping).
+    ``estimator`` has ``reset()`` and ``filter(h) -> EstimatorOutput``; ``lower``/``upper``
+    (n_joints,) radians clip the estimate (None: no clipping).
     """
 
-    def __init__(self, side: str, stream, estimator, shaper: OutputShaper,
-                 joint_names: list, lower: np.ndarray | None = None,
-                 upper: np.ndarray | None = None):
+    def __init__(self, side: str, estimator, shaper: OutputShaper, joint_names: list,
+                 lower: np.ndarray | None = None, upper: np.ndarray | None = None):
         self.side = side
-        self.stream = stream
         self.estimator = estimator
         self.shaper = shaper
         self.joint_names = list(joint_names)
@@ -114,27 +111,31 @@ class HandPipeline:
         self.upper = upper
 
     def reset(self, shaper: bool = True):
-        """Restart the stream and estimator (and the shaper unless ``shaper`` is False)."""
-        self.stream.reset()
+        """Restart the estimator (and the shaper unless ``shaper`` is False)."""
         self.estimator.reset()
         if shaper:
             self.shaper.reset()
 
-    def step(self, frame: AssembledFrame) -> tuple[HandResult, str]:
-        """Run one frame; returns the result and '' or a reason why the input was invalid."""
-        problem = ''
+    def step(self, features, frame: AssembledFrame, failure: str = '') -> tuple[HandResult, str]:
+        """
+        Run one frame's (n_hand,) ``features``; return the result and '' or why it was invalid.
+
+        ``failure`` says why the features could not be computed (``features`` is then unused).
+        """
+        problem = failure
         estimate = None
-        try:
-            features = self.stream.update(frame.frame)
-            estimate = self.estimator.filter(features)
-            fingers = self._clip(np.asarray(estimate.fingers, dtype=float))
-            valid = bool(estimate.valid)
-            if not valid:
-                problem = 'missing joints' if not frame.complete else 'non-finite features'
-        except NUMERICAL_ERRORS as error:
-            fingers = self.shaper.relaxed_pose
-            valid = False
-            problem = f'{type(error).__name__}: {error}'
+        valid = False
+        fingers = self.shaper.relaxed_pose
+        if not failure:
+            try:
+                estimate = self.estimator.filter(features)
+                fingers = self._clip(np.asarray(estimate.fingers, dtype=float))
+                valid = bool(estimate.valid)
+                if not valid:
+                    problem = 'missing joints' if not frame.complete else 'non-finite features'
+            except NUMERICAL_ERRORS as error:
+                fingers = self.shaper.relaxed_pose
+                problem = f'{type(error).__name__}: {error}'
         pose, mode = self.shaper.update(fingers, valid, frame.stamp_ns * 1e-9)
         return HandResult(self.side, pose, mode, estimate), problem
 
@@ -156,6 +157,8 @@ class BodySynthesizer:
     Parameters
     ----------
     body_id : int
+    features : BodyFeatureStream
+        The hand features of every side of ``hands``, rows in the same order.
     hands : dict of side -> HandPipeline
         In publishing order (left before right).
     restart_jump : float
@@ -165,10 +168,13 @@ class BodySynthesizer:
 
     """
 
-    def __init__(self, body_id: int, hands: dict, restart_jump: float = 1.0,
+    def __init__(self, body_id: int, features, hands: dict, restart_jump: float = 1.0,
                  gap_reset: float = 0.25):
         self.body_id = body_id
+        self.features = features
         self.hands = hands
+        # Built once: every result of this body shares it (read-only).
+        self._names = [name for hand in hands.values() for name in hand.joint_names]
         self.restart_jump = restart_jump
         self.gap_reset = gap_reset
         self.last_stamp_ns = None  # newest stamp processed (input clock)
@@ -177,7 +183,7 @@ class BodySynthesizer:
 
     def names(self) -> list:
         """Names of this body's JointState (left hand first, then right)."""
-        return [name for hand in self.hands.values() for name in hand.joint_names]
+        return list(self._names)
 
     def process(self, frame: AssembledFrame, receive_ns: int
                 ) -> tuple[BodyResult | None, list]:
@@ -201,14 +207,21 @@ class BodySynthesizer:
                 notices.append(Notice(NoticeKind.GAP_RESET, self.body_id, stamp,
                                       f'{-behind:.3f} s since the last frame: '
                                       'estimators reset'))
+                self.features.reset()
                 for hand in self.hands.values():
                     hand.reset(shaper=False)
         self.last_stamp_ns = stamp
         self.last_receive_ns = receive_ns
         self.lost = False
+        failure = ''
+        try:
+            rows = self.features.update(frame.frame)
+        except NUMERICAL_ERRORS as error:
+            rows = [None] * len(self.hands)
+            failure = f'{type(error).__name__}: {error}'
         results = {}
-        for side, hand in self.hands.items():
-            result, problem = hand.step(frame)
+        for (side, hand), row in zip(self.hands.items(), rows):
+            result, problem = hand.step(row, frame, failure)
             results[side] = result
             if problem:
                 notices.append(Notice(NoticeKind.INVALID, self.body_id, stamp,
@@ -229,10 +242,11 @@ class BodySynthesizer:
 
     def reset(self):
         """Start over: fresh streams, estimators and shapers, no stamp history."""
+        self.features.reset()
         for hand in self.hands.values():
             hand.reset()
         self.last_stamp_ns = None
 
     def _result(self, stamp: int, results: dict, lost: bool) -> BodyResult:
         positions = np.concatenate([r.fingers for r in results.values()])
-        return BodyResult(self.body_id, stamp, self.names(), positions, results, lost)
+        return BodyResult(self.body_id, stamp, self._names, positions, results, lost)

@@ -25,7 +25,7 @@ import dataclasses
 from typing import Iterable
 
 from finger_synth.learn.estimator import OUTPUT_MODES
-from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
+from finger_synth.learn.features import BodyFeatureStream, HandFeatureSpec
 from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.kinect import JOINT_INDEX, SNAKE_NAMES
@@ -223,7 +223,8 @@ class FingerSynthesizer:
 
     def _new_body(self, body_id: int) -> BodySynthesizer:
         hands = {side: self._new_hand(side) for side in self.config.sides}
-        return BodySynthesizer(body_id, hands, restart_jump=self.config.restart_jump,
+        features = BodyFeatureStream(self.config.sides, self.feature_spec)
+        return BodySynthesizer(body_id, features, hands, restart_jump=self.config.restart_jump,
                                gap_reset=self.config.lost_timeout)
 
     def _new_hand(self, side: str) -> HandPipeline:
@@ -244,6 +245,5 @@ class FingerSynthesizer:
         relaxed = estimator.relaxed_pose
         if lower is not None:
             relaxed = np.clip(relaxed, lower, upper)
-        stream = HandFeatureStream(side, self.feature_spec)
-        return HandPipeline(side, stream, estimator, OutputShaper(relaxed, self.config.shaper),
-                            names, lower, upper)
+        return HandPipeline(side, estimator, OutputShaper(relaxed, self.config.shaper), names,
+                            lower, upper)
