@@ -45,6 +45,12 @@ _STAMP = struct.Struct('<iI')
 _DOUBLES = struct.Struct('<7d')
 
 
+# Frame names repeat in every message: decoded once (a bounded table, so that a stream of
+# made-up names cannot grow it without end).
+_NAMES: dict = {}
+_MAX_NAMES = 4096
+
+
 def _string(data: bytes, offset: int) -> tuple[str, int]:
     offset += -(offset - _HEADER) % 4
     (length,) = _UINT32.unpack_from(data, offset)
@@ -52,7 +58,13 @@ def _string(data: bytes, offset: int) -> tuple[str, int]:
     end = offset + length
     if length < 1 or end > len(data) or data[end - 1] != 0:
         raise ValueError(f'TFMessage: bad string of length {length} at byte {offset - 4}')
-    return data[offset:end - 1].decode('utf-8'), end
+    raw = data[offset:end - 1]
+    name = _NAMES.get(raw)
+    if name is None:
+        name = raw.decode('utf-8')
+        if len(_NAMES) < _MAX_NAMES:
+            _NAMES[raw] = name
+    return name, end
 
 
 def parse_tf_message(data: bytes) -> list:
@@ -69,22 +81,25 @@ def parse_tf_message(data: bytes) -> list:
         if count > (len(data) - _HEADER - 4) // _MIN_TRANSFORM:
             raise ValueError(f'TFMessage: {count} transforms cannot fit in {len(data)} bytes')
         offset = _HEADER + 4
-        out = []
+        heads = []
+        values = []
         for _ in range(count):
             offset += -(offset - _HEADER) % 4
             sec, nanosec = _STAMP.unpack_from(data, offset)
             parent, offset = _string(data, offset + 8)
             child, offset = _string(data, offset)
             offset += -(offset - _HEADER) % 8
-            values = _DOUBLES.unpack_from(data, offset)
+            values.extend(_DOUBLES.unpack_from(data, offset))
             offset += 56
-            out.append(StampedTransform(sec * 1_000_000_000 + nanosec, parent, child,
-                                        np.array(values[:3]), np.array(values[3:])))
+            heads.append((sec * 1_000_000_000 + nanosec, parent, child))
     except struct.error as error:
         raise ValueError(f'TFMessage: truncated ({error})') from None
     except UnicodeDecodeError as error:
         raise ValueError(f'TFMessage: frame name is not UTF-8 ({error})') from None
-    return out
+    # One array for the message; each transform holds views of its row.
+    rows = np.array(values, dtype=float).reshape(count, 7)
+    return [StampedTransform(stamp, parent, child, row[:3], row[3:])
+            for (stamp, parent, child), row in zip(heads, rows)]
 
 
 def stamp_to_ns(stamp) -> int:

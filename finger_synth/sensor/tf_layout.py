@@ -154,7 +154,8 @@ def _ros_to_camera_rotations(quats: np.ndarray) -> np.ndarray:
 def frame_from_transforms(transforms: Iterable[Sequence], body_id: int,
                           sensor_frame: str = DEFAULT_SENSOR_FRAME, prefix: str = '',
                           tracking: np.ndarray | None = None,
-                          time: float = float('nan')) -> SensorFrame:
+                          time: float = float('nan'),
+                          with_orientations: bool = True) -> SensorFrame:
     """
     Rebuild one body's SensorFrame from the bridge's transforms (inverse of the above).
 
@@ -174,6 +175,9 @@ def frame_from_transforms(transforms: Iterable[Sequence], body_id: int,
         on TF count as TRACKED without it, and absent ones are always NOT_TRACKED.
     time
         SensorFrame.time (s), usually the TF stamp.
+    with_orientations
+        False leaves every orientation NaN and ignores the rotations (a reader of positions
+        only, such as the hand features, saves the conversion).
 
     Returns
     -------
@@ -199,7 +203,9 @@ def frame_from_transforms(transforms: Iterable[Sequence], body_id: int,
         idx = np.array(joints)
         # One array per kind, not per joint: the per-joint numpy calls were most of the cost.
         positions[idx] = _ros_to_camera_positions(_stacked([found[j][0] for j in joints], 3))
-        orientations[idx] = _ros_to_camera_rotations(_stacked([found[j][1] for j in joints], 4))
+        if with_orientations:
+            orientations[idx] = _ros_to_camera_rotations(
+                _stacked([found[j][1] for j in joints], 4))
         states[idx] = TrackingState.TRACKED
         if tracking is not None:
             given = np.asarray(tracking, dtype=np.int8).reshape(n)

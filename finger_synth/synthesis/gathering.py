@@ -40,7 +40,6 @@ from finger_synth.sensor.tf_layout import frame_from_transforms
 import numpy as np
 
 _SNAKE_SET = frozenset(SNAKE_NAMES)
-_IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 class StampedTransform(NamedTuple):
@@ -64,7 +63,7 @@ class AssembledFrame:
     One body's joints for one stamp, converted to a sensor frame.
 
     ``frame`` is the SensorFrame (``time`` = stamp in seconds, absent joints NaN and
-    NOT_TRACKED); ``complete`` tells whether every required joint was present; ``joints`` is
+    NOT_TRACKED, orientations all NaN: the synthesis reads positions only); ``complete`` tells whether every required joint was present; ``joints`` is
     the set of snake joint names that were.
     """
 
@@ -91,21 +90,6 @@ def parse_body_frame(name: str, prefix: str = '') -> tuple[str, int] | None:
     if not sep or joint not in _SNAKE_SET or not body.isdigit():
         return None
     return joint, int(body)
-
-
-def _usable_rotations(rotations) -> np.ndarray:
-    """Return (n, 4) quaternions with every broken one (NaN, zero, wrong size) the identity."""
-    # The hand features use positions only; a broken quaternion must not cost the frame its
-    # positions, so it becomes the identity, as for joints without an orientation.
-    try:
-        out = np.array(rotations, dtype=float).reshape(len(rotations), 4)
-    except ValueError:
-        return np.array([_usable_rotations([q])[0] if np.size(q) == 4 else _IDENTITY
-                         for q in rotations]).reshape(-1, 4)
-    with np.errstate(invalid='ignore', over='ignore'):
-        bad = ~(np.isfinite(out).all(axis=1) & ((out * out).sum(axis=1) > 1e-18))
-    out[bad] = _IDENTITY
-    return out
 
 
 class FrameAssembler:
@@ -213,11 +197,11 @@ class FrameAssembler:
 
     def _assemble(self, body_id: int, stamp_ns: int,
                   joints: dict[str, StampedTransform]) -> AssembledFrame:
-        items = list(joints.values())
-        rotations = _usable_rotations([t.rotation for t in items])
-        plain = [(t.parent, t.child, t.translation, q) for t, q in zip(items, rotations)]
+        # Positions only: the hand features use nothing else, and converting the rotations
+        # was a fifth of the gathering; a broken quaternion therefore never costs a joint.
+        plain = [(t.parent, t.child, t.translation, None) for t in joints.values()]
         frame = frame_from_transforms(plain, body_id, self.sensor_frame, prefix=self.prefix,
-                                      time=stamp_ns * 1e-9)
+                                      time=stamp_ns * 1e-9, with_orientations=False)
         return AssembledFrame(body_id=body_id, stamp_ns=stamp_ns, frame=frame,
                               complete=self.required_joints <= joints.keys(),
                               joints=frozenset(joints))
