@@ -19,7 +19,8 @@ import json
 
 from finger_synth.evaluation.synthetic import waving_frames
 from finger_synth.learn import features
-from finger_synth.learn.features import hand_features, HandFeatureSpec, HandFeatureStream
+from finger_synth.learn.features import (BodyFeatureStream, hand_features, HandFeatureSpec,
+                                         HandFeatureStream)
 from finger_synth.learn.wrist_signal import wrist_signal
 from finger_synth.sensor import kinect
 import numpy as np
@@ -99,6 +100,22 @@ def test_stream_gives_the_batch_numbers_exactly(side):
     stream.reset()
     again = np.array([stream.update(skeleton.frame(i)) for i in range(len(skeleton))])
     np.testing.assert_array_equal(again, batch)
+
+
+@pytest.mark.parametrize('mirror_left', [True, False])
+def test_body_stream_rows_are_each_hands_batch_numbers_exactly(mirror_left):
+    # Damaged frames make one hand's row NaN while the other's goes on, and gaps restart the
+    # histories: every row must still be bit-equal to that hand's batch features.
+    skeleton = _damage(make_body(150, seed=4), seed=5)
+    spec = HandFeatureSpec(mirror_left=mirror_left, weights={'delta_v': 0.1})
+    sides = ('left', 'right')
+    stream = BodyFeatureStream(sides, spec)
+    online = np.array([stream.update(skeleton.frame(i)) for i in range(len(skeleton))])
+    for k, side in enumerate(sides):
+        np.testing.assert_array_equal(online[:, k], hand_features(skeleton, side, spec))
+    assert (np.isnan(online[:, 0]).any(axis=1) != np.isnan(online[:, 1]).any(axis=1)).any()
+    stream.reset()
+    np.testing.assert_array_equal(stream.update(skeleton.frame(0)), online[0])
 
 
 def test_missing_joint_gives_a_nan_row_and_keeps_the_history():

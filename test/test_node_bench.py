@@ -40,7 +40,8 @@ def test_percentile_summary_matches_numpy():
 def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
     write_synthetic_model(tmp_path / 'm.npz')
     assert main(['--model', str(tmp_path / 'm.npz'), '--bodies', '2', '--seconds', '1.5',
-                 '--warmup', '0.5', '--json', str(tmp_path / 'latency.json')]) == 0
+                 '--warmup', '0.5', '--in-process-frames', '20',
+                 '--json', str(tmp_path / 'latency.json')]) == 0
     report = json.loads((tmp_path / 'latency.json').read_text())
     (result,) = report['results']
     assert result['bodies'] == 2 and result['bodies_seen'] == 2
@@ -51,4 +52,8 @@ def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
     assert 'TF->JointState' in capsys.readouterr().out
     assert result['late_frames'] >= 0 and result['burners'] == 0
     assert 0 < result['node_cpu_ms_per_body_frame'] < 1e3 / 30.0 * 2  # two cores at most
+    # The core without DDS cannot cost more than the node that runs it and its middleware
+    # by more than the noise of a short run.
+    assert 0 < result['in_process_cpu_ms_per_body_frame'] < \
+        2 * result['node_cpu_ms_per_body_frame']
     assert format_table(report['results']).count('\n') == 1

@@ -63,8 +63,9 @@ class AssembledFrame:
     One body's joints for one stamp, converted to a sensor frame.
 
     ``frame`` is the SensorFrame (``time`` = stamp in seconds, absent joints NaN and
-    NOT_TRACKED, orientations all NaN: the synthesis reads positions only); ``complete`` tells whether every required joint was present; ``joints`` is
-    the set of snake joint names that were.
+    NOT_TRACKED, orientations all NaN: the synthesis reads positions only); ``complete``
+    tells whether every required joint was present; ``joints`` is the set of snake joint
+    names that were.
     """
 
     body_id: int

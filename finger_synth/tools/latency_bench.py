@@ -23,7 +23,10 @@ reported: the node's own processing time (status ``latency_ms``, sampled at the 
 ``status_rate``), the node process's CPU time per answered body-frame (user + system, all its
 threads, from /proc), the frames answered later than the next input frame, the output rate
 per body and the load average. ``--burners N`` runs N busy processes alongside, to measure
-under load. Prints a table and writes JSON.
+under load. Before each run, the node's TF path without DDS (``read_tf`` and
+``FingerSynthesizer.process`` on the same messages, in this process) is timed too: its CPU
+per body-frame moves less with the machine's load than the node's. Prints a table and
+writes JSON.
 
 Usage::
 
@@ -43,16 +46,20 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from finger_synth.evaluation.synthetic import waving_frames
+from finger_synth.nodes.parameters import resolve_package_uri
+from finger_synth.nodes.tf_cdr import read_tf
 from finger_synth.sensor.tf_layout import skeleton_transforms
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
 from geometry_msgs.msg import TransformStamped
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 RATE = 30.0
+_BASE_NS = 1_700_000_000 * 10**9
 # A busy loop: one burner keeps one core busy.
 BURNER = 'while True:\n    pass\n'
 
@@ -121,6 +128,38 @@ def _tf_messages(frames, stamp_ns):
             msg.transforms.append(t)
         out.append(msg)
     return out
+
+
+def in_process_cpu(model_path, n_bodies: int, n_frames: int) -> float:
+    """
+    CPU ms per body-frame of the node's TF path without DDS, on the bench's own messages.
+
+    ``read_tf`` and ``FingerSynthesizer.process`` (the node's parameter defaults) over
+    ``n_frames`` frames of ``n_bodies`` bodies, one serialised TFMessage per body and frame;
+    the first tenth warms up and is not counted.
+    """
+    from finger_synth.synthesis.parameters import PARAMETERS, synthesizer_from_parameters
+    values = {name: default for name, (default, _) in PARAMETERS.items()}
+    values['model_path'] = str(model_path)
+    synthesizer, _ = synthesizer_from_parameters(values,
+                                                 resolve_package_uri(values['urdf_path']))
+    frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
+              for b in range(n_bodies)]
+    period_ns = int(round(1e9 / RATE))
+    data = [[bytes(serialize_message(m)) for m in
+             _tf_messages([body[i] for body in frames], _BASE_NS + i * period_ns)]
+            for i in range(n_frames)]
+    warm = n_frames // 10
+    answered = 0
+    with np.errstate(all='ignore'):
+        for i, messages in enumerate(data):
+            if i == warm:
+                start = time.process_time()
+                answered = 0
+            for raw in messages:
+                answered += len(synthesizer.process(read_tf(raw),
+                                                    _BASE_NS + i * period_ns).results)
+    return (time.process_time() - start) * 1e3 / max(answered, 1)
 
 
 class Probe:
@@ -229,7 +268,8 @@ def wait_matched(probe, timeout=30.0) -> bool:
 def format_table(results) -> str:
     """Return the results as a plain-text table."""
     lines = ['bodies  burners  input Hz  output Hz/body  answered  late  TF->JointState ms: '
-             'median    p99    max  node ms: median    p99  CPU ms/body-frame  load']
+             'median    p99    max  node ms: median    p99  CPU ms/body-frame: node  in-process'
+             '  load']
     for r in results:
         lat, proc = r['tf_to_joint_state'], r['node_processing']
         lines.append(f"{r['bodies']:>6}  {r['burners']:>7}  {r['input_rate_hz']:>8.2f}  "
@@ -237,7 +277,8 @@ def format_table(results) -> str:
                      f"{r['late_frames']:>4}  "
                      f"{lat['median_ms']:>25.2f} {lat['p99_ms']:>6.2f} {lat['max_ms']:>6.2f}  "
                      f"{proc['median_ms']:>15.2f} {proc['p99_ms']:>6.2f}  "
-                     f"{r['node_cpu_ms_per_body_frame']:>17.2f}  "
+                     f"{r['node_cpu_ms_per_body_frame']:>23.2f}  "
+                     f"{r['in_process_cpu_ms_per_body_frame']:>10.2f}  "
                      f"{r['load_average_1min'][0]:.1f}-{r['load_average_1min'][1]:.1f}")
     return '\n'.join(lines)
 
@@ -245,6 +286,7 @@ def format_table(results) -> str:
 def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path):
     """Start the node (and the burners), measure one run; its result, or None if no node."""
     burners = start_burners(n_burners)
+    in_process = in_process_cpu(model, n_bodies, args.in_process_frames)
     log = open(log_path, 'w')
     process = start_node(model, log, n_bodies)
     probe = Probe(context, n_bodies, args.seconds)
@@ -261,6 +303,7 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
               file=sys.stderr, flush=True)
         result = probe.run(process.pid, warmup=args.warmup)
         result['burners'] = n_burners
+        result['in_process_cpu_ms_per_body_frame'] = in_process
         return result
     finally:
         # Node process first, then the spin thread is joined before its node goes: destroying
@@ -286,10 +329,12 @@ def main(argv=None) -> int:
     parser.add_argument('--burners', type=int, nargs='+', default=[0],
                         help='busy processes to run alongside, one run per value and body '
                         'count (default: 0)')
+    parser.add_argument('--in-process-frames', type=int, default=300,
+                        help='frames of the in-process timing before each run (default: 300)')
     parser.add_argument('--json', help='write the results here')
     args = parser.parse_args(argv)
-    if min(args.burners) < 0 or min(args.bodies) < 1:
-        parser.error('--bodies must be >= 1 and --burners >= 0')
+    if min(args.burners) < 0 or min(args.bodies) < 1 or args.in_process_frames < 10:
+        parser.error('--bodies must be >= 1, --burners >= 0 and --in-process-frames >= 10')
     # Loopback only, and a domain of its own so that other graphs on the machine stay out.
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
