@@ -19,7 +19,7 @@ import json
 
 from finger_synth.corpus.generator import generate_corpus, TakeSpec
 from finger_synth.learn import takes as take_loading
-from finger_synth.learn import training, training_summary
+from finger_synth.learn import training, training_pool, training_summary
 from finger_synth.learn.features import hand_features, HandFeatureSpec
 from finger_synth.learn.model_file import load_model, save_model
 from finger_synth.learn.segmentation import Phase
@@ -287,3 +287,34 @@ def test_the_corpus_writer_and_the_label_reader_agree_on_inclusive_ends(tmp_path
     for label, start, end in written:
         expected[start:end + 1] = [label] * (end - start + 1)
     assert take.labels == expected
+
+
+def test_label_groups_keep_the_representative_and_cover_every_member():
+    rng = np.random.default_rng(3)
+    wrists = [np.cumsum(rng.normal(size=(12, 3)), axis=0) for _ in range(6)]
+    labels = ['b', 'a', 'b', '', 'a', 'a']
+    groups = training_pool.label_groups(np.array([0, 1, 2, 4, 5]), labels, 4, wrists)
+    assert [sorted({labels[m] for m in g}) for _, g in groups] == [['a'], ['b']]
+    (rep_a, group_a), (rep_b, group_b) = groups
+    assert rep_a == 4 and list(group_a) == [1, 4, 5]
+    assert rep_b in (0, 2) and list(group_b) == [0, 2]
+
+
+def test_split_labels_gives_one_chain_per_cluster_and_class():
+    # Two classes whose segments are alike up to noise: one cluster mixes them, split each
+    # class gets its own chain, and each chain is named after its own members.
+    rng = np.random.default_rng(5)
+    base = np.cumsum(rng.normal(size=(14, 3)), axis=0) * 0.01
+    wrists = [base + rng.normal(scale=1e-3, size=base.shape) for _ in range(8)]
+    fingers = [np.full((14, 20), 0.3) + rng.normal(scale=1e-3, size=(14, 20)) for _ in range(8)]
+    hands = [rng.normal(size=(14, 5)) for _ in range(8)]
+    labels = ['calm', 'chop'] * 4
+    params = training.TrainingParams(max_clusters=1)
+    mixed = training_pool.phase_chains(1, wrists, fingers, hands, labels, params)
+    split = training_pool.phase_chains(1, wrists, fingers, hands, labels,
+                                       training.TrainingParams(max_clusters=1, split_labels=True))
+    assert [c.label for c in mixed] == ['calm']
+    assert [c.label for c in split] == ['calm', 'chop']
+    assert [c.cluster for c in split] == [0, 1]
+    with pytest.raises(training.TrainingParamError, match='split_labels'):
+        training.TrainingParams(split_labels='yes')

@@ -106,6 +106,7 @@ _PARAM_CHECKS = (
     ('max_cluster_share', lambda x: _number(x) and 0 < x <= 1, 'a number in (0, 1]'),
     ('cluster_wrist_weight', lambda x: _number(x) and x >= 0, 'a finite number >= 0'),
     ('member_fingers', lambda x: x in ('own', 'representative'), "'own' or 'representative'"),
+    ('split_labels', lambda x: isinstance(x, bool), 'true or false'),
     ('hhmm', lambda x: isinstance(x, dict) and 'n_hand_features' not in x,
      'an object of HierarchicalHMM options, without n_hand_features'),
     ('feature_groups', lambda x: not isinstance(x, str) and tuple(x) is not None,
@@ -154,6 +155,10 @@ class TrainingParams:
     member_fingers : str
         ``'own'`` (members' own aligned finger frames train a state) or ``'representative'``
         (the paper's single finger output per cluster).
+    split_labels : bool
+        Split every cluster into one sub-model per class label of its members, so that no
+        sub-model mixes classes (:func:`~finger_synth.learn.training_pool.label_groups`;
+        no effect on unlabelled takes).
     seed : int
         Seed of k-means.
     feature_groups : tuple[str, ...]
@@ -183,6 +188,7 @@ class TrainingParams:
     min_variance: float = 0.97
     cluster_wrist_weight: float = 3.0
     member_fingers: str = 'own'
+    split_labels: bool = False
     seed: int = 0
     feature_groups: tuple = DEFAULT_GROUPS
     feature_weights: dict = dataclasses.field(default_factory=dict)

@@ -32,7 +32,12 @@ PARALLEL_MIN_FRAMES = 30000
 
 
 def phase_chains(phase, wrists, fingers, hands, labels, params):
-    """Cluster one phase's segments; one StateChain per cluster (a process-pool task)."""
+    """
+    Cluster one phase's segments; one StateChain per cluster (a process-pool task).
+
+    With ``params.split_labels`` each cluster is first split into its members of one class
+    label each (:func:`label_groups`), so no sub-model mixes classes.
+    """
     k_max = min(params.max_clusters, max(4, int(np.ceil(params.max_cluster_share * len(wrists)))))
     result = clustering.cluster_phase(wrists, fingers, max_clusters=k_max,
                                       length=params.cluster_length, seed=params.seed,
@@ -42,11 +47,55 @@ def phase_chains(phase, wrists, fingers, hands, labels, params):
     chains = []
     for c, representative in enumerate(result.representatives):
         members = np.flatnonzero(result.labels == c)
-        samples = clustering.chain_samples(int(representative), members, hands, fingers,
-                                           wrists, params.member_fingers)
-        label = clustering.majority_label([labels[m] for m in members], include_empty=True)
-        chains.append(StateChain(phase=phase, cluster=c, label=label, samples=samples))
+        groups = (label_groups(members, labels, int(representative), wrists)
+                  if params.split_labels else [(int(representative), members)])
+        for group_representative, group in groups:
+            samples = clustering.chain_samples(group_representative, group, hands, fingers,
+                                               wrists, params.member_fingers)
+            label = clustering.majority_label([labels[m] for m in group], include_empty=True)
+            chains.append(StateChain(phase=phase, cluster=len(chains), label=label,
+                                     samples=samples))
     return chains
+
+
+def label_groups(members, labels, representative, wrists):
+    """
+    Split one cluster into its members of each class label, each with a representative.
+
+    Orientation-dominated classes (the ``solo`` corpus style) share wrist paths and hand
+    shapes, so k-means on wrist and fingers puts them into one cluster whose sub-model then
+    votes for the majority class only; split, each class keeps a sub-model of its own, whose
+    hand emissions the recursion can tell apart. Unlabelled members (``''``) form a group too.
+
+    Parameters
+    ----------
+    members : np.ndarray, shape (M,) int
+        Segment indices of the cluster.
+    labels : sequence of str
+        Class label per segment of the phase (``''``: unlabelled).
+    representative : int
+        The cluster's representative segment index (one of ``members``).
+    wrists : list of np.ndarray, each (N_i, 3)
+        Wrist trajectories per segment, arm lengths (to pick a group's medoid).
+
+    Returns
+    -------
+    list of (int, np.ndarray)
+        Per label in sorted order: the group's representative (the cluster's when it is a
+        member, else the group's wrist DTW medoid) and its member indices (M_g,).
+
+    """
+    members = np.asarray(members, dtype=int)
+    member_labels = np.array([str(labels[m]) for m in members], dtype=object)
+    groups = []
+    for label in sorted(set(member_labels)):
+        group = members[member_labels == label]
+        if representative in group:
+            chosen = representative
+        else:
+            chosen = int(group[clustering.wrist_medoid([wrists[m] for m in group])])
+        groups.append((chosen, group))
+    return groups
 
 
 def submit(executor, function, *args):
