@@ -318,3 +318,16 @@ def test_split_labels_gives_one_chain_per_cluster_and_class():
     assert [c.cluster for c in split] == [0, 1]
     with pytest.raises(training.TrainingParamError, match='split_labels'):
         training.TrainingParams(split_labels='yes')
+
+
+def test_split_labels_trains_end_to_end_with_at_least_the_default_sub_models(takes, model):
+    split = training.train_takes(takes, hands='right', params={'split_labels': True})
+    assert split.training_params['split_labels'] is True
+    default = model.hands['right']
+    hhmm = split.hands['right']
+    for phase in range(5):
+        assert np.count_nonzero(hhmm.submodel_phase_ == phase) >= \
+            np.count_nonzero(default.submodel_phase_ == phase)
+    moving = [label for label, phase in zip(hhmm.submodel_label_, hhmm.submodel_phase_)
+              if phase in (Phase.P1, Phase.P2)]
+    assert moving and all(label in CLASSES for label in moving)
