@@ -67,6 +67,11 @@ means is a staircase (one step per frame the posterior moves on, a larger one at
 switch); its jerk was 12 to 98 times the captured motion's. The follower bounds the jerk;
 with full feed-forward it adds no lag on a ramp, and about one frame at the corpora's
 switches.
+
+Ridge read-out (``readout_blend`` > 0, a model trained with ``readout_ridge``): the output is
+then mixed with a ridge regression of the fingers on h_t fitted under simulated sensor noise,
+through its own follower (:class:`~finger_synth.learn.ridge_readout.RidgeBlend`); the
+posterior, the decisions and the class weights are the HHMM's alone.
 """
 
 import math
@@ -74,6 +79,7 @@ import math
 from finger_synth.learn.estimator_output import BatchOutput, EstimatorOutput
 from finger_synth.learn.hhmm import N_PHASES
 from finger_synth.learn.readout import CriticalFollower, pooled_regression
+from finger_synth.learn.ridge_readout import ridge_blend
 import numpy as np
 
 OUTPUT_MODES = ('likeliest', 'submodel', 'mixture')
@@ -108,7 +114,7 @@ class FingerEstimator:
 
     def __init__(self, hhmm, output='likeliest', regression=True, smoothing=2.0,
                  prune_threshold=1e-100, output_threshold=1e-6, max_gap=15,
-                 likelihood_window=1.0, follow_time=0.0, follow_feedforward=0.0):
+                 likelihood_window=1.0, follow_time=0.0, follow_feedforward=0.0, readout_blend=0):
         """
         Configure the estimator.
 
@@ -127,8 +133,7 @@ class FingerEstimator:
         prune_threshold
             predicted probability below which a state is skipped (0: exact).
         output_threshold
-            posterior below which a state is left out of the output
-            (0: exact).
+            posterior below which a state is left out of the output (0: exact).
         max_gap
             consecutive missing frames after which the recursion restarts.
         likelihood_window
@@ -142,6 +147,8 @@ class FingerEstimator:
         follow_feedforward
             share 0..1 of the target's velocity fed forward into that follower (1: a ramp
             is followed without lag).
+        readout_blend
+            share 0..1 of the ridge read-out in the output (0: none), see :func:`ridge_blend`.
 
         """
         hhmm.check_fitted()
@@ -163,6 +170,7 @@ class FingerEstimator:
         self.likelihood_window = float(likelihood_window)
         self.follow_time = float(follow_time)
         self.follow_feedforward = float(follow_feedforward)
+        self._ridge = ridge_blend(hhmm, float(readout_blend))
         n_hand = int(hhmm.n_hand_features)
         self._n_hand = n_hand
         self._plain_means = np.ascontiguousarray(model.means_[:, n_hand:])
@@ -198,6 +206,8 @@ class FingerEstimator:
         self._decision_submodel = None
         self._follower = (CriticalFollower(self.follow_time, self.follow_feedforward)
                           if self.follow_time > 0 else None)
+        if self._ridge is not None:
+            self._ridge.reset()
 
     @property
     def posterior(self):
@@ -327,12 +337,16 @@ class FingerEstimator:
             fingers = self._smooth(target, switched=(submodel != self._last_submodel))
             if self._follower is not None:
                 fingers = self._follower.update(fingers)
+            if self._ridge is not None:
+                fingers = self._ridge.mix(h, fingers)
             self._last_submodel = submodel
         else:
             held = self._previous
             if self._follower is not None and self._follower.position is not None:
                 held = self._follower.hold()
             fingers = held.copy() if held is not None else self.relaxed_pose.copy()
+            if self._ridge is not None:
+                fingers = self._ridge.hold(fingers)
         return EstimatorOutput(
             fingers=fingers, phase_posterior=phase_posterior, phase=phase,
             submodel=original_submodel,

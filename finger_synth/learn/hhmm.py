@@ -183,7 +183,7 @@ class HierarchicalHMM(HHMMHyperparameters):
     # ------------------------------------------------------------------ structure
     def _set_fitted(self, transmat, submodel_phase, submodel_cluster, submodel_label,
                     submodel_length, startprob, means, covariances, hand_covariances, gains,
-                    offsets):
+                    offsets, readout_gain=None, readout_offset=None):
         n_hand = int(self.n_hand_features)
         self.transmat_ = transmat
         self.submodel_phase_ = np.ascontiguousarray(submodel_phase, dtype=np.int64)
@@ -206,7 +206,38 @@ class HierarchicalHMM(HHMMHyperparameters):
         self.offsets_ = np.ascontiguousarray(offsets, dtype=np.float64)
         self.n_features_ = int(self.means_.shape[1])
         self.n_finger_features_ = self.n_features_ - n_hand
+        self.readout_gain_ = None
+        self.readout_offset_ = None
+        if readout_gain is not None:
+            self.set_readout(readout_gain, readout_offset)
         self._compile()
+
+    def set_readout(self, gain, offset):
+        """
+        Attach a ridge read-out of the fingers on h (:mod:`~finger_synth.learn.ridge_readout`).
+
+        Parameters
+        ----------
+        gain
+            (F, H) radians per feature unit.
+        offset
+            (F,) radians; the read-out of a frame is ``offset + gain @ h``.
+
+        Raises
+        ------
+        ValueError: shapes that do not match the model, or non-finite values.
+
+        """
+        gain = np.ascontiguousarray(gain, dtype=np.float64)
+        offset = np.ascontiguousarray(offset, dtype=np.float64)
+        shape = (self.n_finger_features_, int(self.n_hand_features))
+        if gain.shape != shape or offset.shape != shape[:1]:
+            raise ValueError(f'readout: expected gain {shape} and offset {shape[:1]}, got '
+                             f'{gain.shape} and {offset.shape}')
+        if not (np.all(np.isfinite(gain)) and np.all(np.isfinite(offset))):
+            raise ValueError('readout: gain and offset must be finite')
+        self.readout_gain_ = gain
+        self.readout_offset_ = offset
 
     def _compile(self):
         """Precompute the phase layout, emissions, finger read-out and banded transitions."""

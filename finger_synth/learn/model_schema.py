@@ -166,6 +166,11 @@ FITTED_ARRAYS = (
     ArrayField('offsets', 'f', ('S', 'F'), 'regression offsets (eq. 6)'),
     ArrayField('covariances', 'f', ('S', 'D', 'D'), 'regularised joint covariances',
                optional=True),
+    ArrayField('readout_gain', 'f', ('F', 'H'),
+               'ridge read-out of the fingers: `readout_offset + readout_gain @ h`',
+               optional=True),
+    ArrayField('readout_offset', 'f', ('F',), 'ridge read-out offset (radians)',
+               optional=True),
 )
 HAND_ARRAYS = HYPERPARAMETER_ARRAYS + FITTED_ARRAYS
 HAND_FIELDS = frozenset(field.name for field in HAND_ARRAYS)

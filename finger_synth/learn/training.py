@@ -51,6 +51,7 @@ from finger_synth.learn.features import (DEFAULT_GROUPS, DEFAULT_SMOOTHING, hand
                                          HandFeatureSpec)
 from finger_synth.learn.hhmm import HierarchicalHMM
 from finger_synth.learn.model import FingerModel
+from finger_synth.learn.ridge_readout import fit_ridge_readout
 from finger_synth.learn.segmentation import (DEFAULT_MIN_LENGTH, DEFAULT_STATIC_THRESHOLD,
                                              Phase, segment)
 from finger_synth.learn.takes import (data_fingerprint, load_takes, report_progress,
@@ -110,6 +111,8 @@ _PARAM_CHECKS = (
      'an object of HierarchicalHMM options, without n_hand_features'),
     ('feature_groups', lambda x: not isinstance(x, str) and tuple(x) is not None,
      'a list of feature group names'),
+    ('readout_ridge', lambda x: x is None or (_number(x) and x >= 0),
+     'null or a finite number >= 0'),
 )
 # HandFeatureSpec field -> the TrainingParams field that sets it.
 _SPEC_FIELDS = {'groups': 'feature_groups', 'weights': 'feature_weights',
@@ -167,6 +170,10 @@ class TrainingParams:
     hhmm : dict
         Keyword arguments of :class:`~finger_synth.learn.hhmm.HierarchicalHMM` (besides
         ``n_hand_features``), e.g. ``reg_abs``, ``reg_rel``, ``self_transition``.
+    readout_ridge : float or None
+        Also fit each hand's ridge read-out of the fingers on h_t (on the takes as the
+        simulated Kinect records them) with this relative penalty (None: none), for
+        ``FingerEstimator(readout_blend=...)``; see :mod:`~finger_synth.learn.ridge_readout`.
 
     """
 
@@ -189,6 +196,7 @@ class TrainingParams:
     root_lateral: str = 'shoulders'
     feature_smoothing: float = DEFAULT_SMOOTHING
     hhmm: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_HHMM))
+    readout_ridge: float = None
 
     def __post_init__(self):
         """Validate; TrainingParamError naming the bad field."""
@@ -435,6 +443,10 @@ def train_takes(takes, hands='both', params=None, progress=False, mapping=None,
                           for side in sides}
             for side in sides:
                 models[side], summary['hands'][side] = hands_done[side].result()
+    if params.readout_ridge is not None:
+        for side in sides:
+            models[side].set_readout(*fit_ridge_readout(takes, side, spec,
+                                                        params.readout_ridge, params.seed))
     summary['seconds'] = round(time.perf_counter() - started, 3)
     if mapping is None:
         mapping = takes[0].mapping.to_dict() if takes[0].mapping is not None else {}
