@@ -57,10 +57,15 @@ PAPER_ESTIMATOR = {'output': 'likeliest', 'smoothing': 0.0, 'likelihood_window':
 # (joerg) and 12 -> 1.1 (solo) for +0.2 deg RMSE at the same lag. The switch smoothing is what
 # lags (3 frames with 2, 1.5 to 2 without); the follower without feed-forward costs 2 frames
 # of lag per frame of time constant, with full feed-forward none on a ramp.
+# 0.4 of the output from a ridge read-out fitted under simulated sensor noise (readout_ridge,
+# readout_blend; learn.ridge_readout): lower RMSE than without on both real takes (blocks:4)
+# and the joerg and solo corpora of seeds 0 and 1 (leave-one-take-out; seed 0 also kfold:3),
+# no more lag, the joerg jerk halved; 0.5 and more help the real takes further but cost the
+# joerg corpus of seed 1 (README, "Tried on real captures").
 OURS_TRAINING = {'cluster_wrist_weight': 6.0,
-                 'hhmm': {'covariance_type': 'full', 'reg_rel': 1.0}}
+                 'hhmm': {'covariance_type': 'full', 'reg_rel': 1.0}, 'readout_ridge': 0.1}
 OURS_ESTIMATOR = {'output': 'submodel', 'smoothing': 1.0, 'regression': False,
-                  'follow_time': 3.0, 'follow_feedforward': 1.0}
+                  'follow_time': 3.0, 'follow_feedforward': 1.0, 'readout_blend': 0.4}
 
 
 def stream_features(sensor, side, spec):
