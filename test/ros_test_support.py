@@ -27,7 +27,7 @@ from finger_synth.evaluation.synthetic import make_synthetic_hhmm
 from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
 from finger_synth.learn.model import FingerModel
 from finger_synth.learn.model_file import save_model
-from finger_synth.learn.readout_defaults import READOUT
+from finger_synth.learn.readout_defaults import READOUT, usable_readout
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.synthesis.joint_limits import read_joint_limits
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
@@ -119,8 +119,9 @@ def core_estimates(model, frames, sides=SIDES, output=READOUT['output'], clip_na
     columns = []
     for side in sides:
         stream = HandFeatureStream(side, spec)
-        # The node's defaults are the evaluated read-out.
-        estimator = model.estimator(side, **dict(READOUT, output=output))
+        # The node's defaults are the evaluated read-out (as far as the model has it).
+        options, _ = usable_readout(model.hands[side], dict(READOUT, output=output))
+        estimator = model.estimator(side, **options)
         columns.append(np.array([estimator.filter(stream.update(f)).fingers for f in frames]))
     out = np.concatenate(columns, axis=1)
     if clip_names is None:

@@ -246,6 +246,7 @@ def test_node_and_training_defaults_are_the_evaluated_settings():
     assert table['switch_smoothing'][0] == OURS_ESTIMATOR['smoothing']
     assert table['follow_time'][0] == OURS_ESTIMATOR['follow_time'] > 0
     assert table['follow_feedforward'][0] == OURS_ESTIMATOR['follow_feedforward']
+    assert table['readout_blend'][0] == OURS_ESTIMATOR['readout_blend'] > 0
     assert TrainingParams(**OURS_TRAINING) == TrainingParams()
 
 

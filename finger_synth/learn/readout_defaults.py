@@ -27,12 +27,36 @@ The node names the regression by a word, since a ROS parameter has one type:
 # Chosen across the generated corpora of both styles and the real takes (README, evaluation):
 # the likeliest sub-model's states, their plain finger means (the per-state regression on h_t
 # passed sensor jitter through its gains: three times the jerk for no accuracy), a one-frame
-# switch smoothing, and a critically damped follower with full feed-forward (it bounds the
-# jerk of each step and follows a ramp without lag).
+# switch smoothing, a critically damped follower with full feed-forward (it bounds the jerk of
+# each step and follows a ramp without lag), and 0.4 of the output from the ridge read-out
+# (learn.ridge_readout; lower error on both real takes and all four generated corpora).
 READOUT = {'output': 'submodel', 'smoothing': 1.0, 'regression': False,
-           'follow_time': 3.0, 'follow_feedforward': 1.0}
+           'follow_time': 3.0, 'follow_feedforward': 1.0, 'readout_blend': 0.4}
 
 REGRESSION_MODES = {'none': False, 'state': True, 'pooled': 'pooled'}
+
+
+def usable_readout(hhmm, options: dict) -> tuple[dict, str | None]:
+    """
+    Return the FingerEstimator options a model can run, and why they differ (or None).
+
+    A model trained without the ridge read-out (``readout_ridge`` None, or a file written
+    before it existed) cannot blend it: it runs with ``readout_blend`` 0 instead of failing,
+    since everything else it estimates is still right.
+
+    Parameters
+    ----------
+    hhmm
+        the hand's fitted HierarchicalHMM.
+    options
+        FingerEstimator keyword options, e.g. :data:`READOUT`.
+
+    """
+    if options.get('readout_blend', 0) > 0 and getattr(hhmm, 'readout_gain_', None) is None:
+        return (dict(options, readout_blend=0.0),
+                'the model has no ridge read-out (trained without readout_ridge): '
+                'readout_blend 0')
+    return dict(options), None
 
 
 def regression_mode(value) -> str:

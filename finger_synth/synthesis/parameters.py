@@ -59,6 +59,8 @@ PARAMETERS = {
                     'frames (0: none)'),
     'follow_feedforward': (READOUT['follow_feedforward'],
                            "share 0..1 of the target's velocity fed forward into the follower"),
+    'readout_blend': (READOUT['readout_blend'], "share 0..1 of the output from the model's "
+                      'ridge read-out (0 for a model trained without one)'),
     'smoothing_time_constant': (0.0, 'exponential output smoothing, s (0: none)'),
     'fallback': ('ease', 'when input is lost or invalid: ' + ', '.join(f.value for f in Fallback)),
     'fallback_time_constant': (0.3, 'time constant of the ease to the relaxed pose, s'),
@@ -106,7 +108,8 @@ def config_from_parameters(values: dict, hands: str, joint_limits: dict) -> Synt
         estimator_output=values['estimator_output'],
         estimator_regression=values['estimator_regression'],
         switch_smoothing=values['switch_smoothing'], follow_time=values['follow_time'],
-        follow_feedforward=values['follow_feedforward'], shaper=shaper,
+        follow_feedforward=values['follow_feedforward'],
+        readout_blend=values['readout_blend'], shaper=shaper,
         incomplete_wait=values['incomplete_wait'], lost_timeout=values['lost_timeout'],
         drop_timeout=values['drop_timeout'], restart_jump=values['restart_jump'],
         joint_limits=joint_limits)
@@ -129,8 +132,8 @@ def synthesizer_from_parameters(values: dict, urdf_path: str):
 
     Returns
     -------
-    (FingerSynthesizer, note): ``note`` a sentence for the log when ``hands`` fell back to
-    the hands the model has, else None.
+    (FingerSynthesizer, note): ``note`` sentences for the log when ``hands`` fell back to
+    the hands the model has or a hand runs without the ridge read-out, else None.
 
     Raises
     ------
@@ -153,7 +156,9 @@ def synthesizer_from_parameters(values: dict, urdf_path: str):
     except ValueError as error:
         raise SetupError(f'bad parameter: {error}') from None
     try:
-        return FingerSynthesizer(model, config), note
+        synthesizer = FingerSynthesizer(model, config)
     except Exception as error:  # noqa: B902 - a model the loader took can still be unusable
         raise SetupError(f'model_path {path!r} cannot be used: '
                          f'{type(error).__name__}: {error}') from None
+    notes = [n for n in [note] + synthesizer.notes if n]
+    return synthesizer, '; '.join(notes) or None

@@ -26,7 +26,8 @@ from typing import Iterable
 
 from finger_synth.learn.estimator import OUTPUT_MODES
 from finger_synth.learn.features import BodyFeatureStream, HandFeatureSpec
-from finger_synth.learn.readout_defaults import READOUT, regression_mode, REGRESSION_MODES
+from finger_synth.learn.readout_defaults import (READOUT, regression_mode, REGRESSION_MODES,
+                                                 usable_readout)
 from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.kinect import JOINT_INDEX, SNAKE_NAMES
@@ -55,7 +56,8 @@ class SynthesisConfig:
     Times in seconds. ``body_ids`` empty follows every body; ``joint_limits`` maps a joint name
     to (lower, upper) radians and clips the estimates (empty: no clipping). The estimator
     fields default to the evaluated read-out, :data:`~finger_synth.learn.readout_defaults.READOUT`
-    (``estimator_regression`` a word of ``REGRESSION_MODES``).
+    (``estimator_regression`` a word of ``REGRESSION_MODES``); a hand whose model has no ridge
+    read-out runs with ``readout_blend`` 0 (``FingerSynthesizer.notes`` says so).
     """
 
     hands: str = 'both'
@@ -68,6 +70,7 @@ class SynthesisConfig:
     switch_smoothing: float = READOUT['smoothing']
     follow_time: float = READOUT['follow_time']
     follow_feedforward: float = READOUT['follow_feedforward']
+    readout_blend: float = READOUT['readout_blend']
     shaper: ShaperConfig = dataclasses.field(default_factory=ShaperConfig)
     incomplete_wait: float = 0.05
     lost_timeout: float = 0.25
@@ -87,6 +90,8 @@ class SynthesisConfig:
             raise ValueError(f'switch_smoothing must be >= 0 frames, got {self.switch_smoothing}')
         if not self.follow_time >= 0:
             raise ValueError(f'follow_time must be >= 0 frames, got {self.follow_time}')
+        if not 0 <= self.readout_blend <= 1:
+            raise ValueError(f'readout_blend must be in [0, 1], got {self.readout_blend}')
         if not 0 <= self.follow_feedforward <= 1:
             raise ValueError(f'follow_feedforward must be in [0, 1], got '
                              f'{self.follow_feedforward}')
@@ -135,6 +140,17 @@ class FingerSynthesizer:
                              f'{" and ".join(missing)} hand (it has {sorted(model.hands)})')
         for side in self.config.sides:
             self._check_joint_names(side)
+        options = {'output': self.config.estimator_output,
+                   'regression': REGRESSION_MODES[self.config.estimator_regression],
+                   'smoothing': self.config.switch_smoothing,
+                   'follow_time': self.config.follow_time,
+                   'follow_feedforward': self.config.follow_feedforward,
+                   'readout_blend': self.config.readout_blend}
+        self.estimator_options, self.notes = {}, []
+        for side in self.config.sides:
+            self.estimator_options[side], note = usable_readout(model.hands[side], options)
+            if note:
+                self.notes.append(f'{side} hand: {note}')
         self.feature_spec = HandFeatureSpec.from_dict(model.feature_spec)
         self.assembler = FrameAssembler(self.config.sensor_frame, self.config.frame_prefix,
                                         required_tf_joints(self.feature_spec,
@@ -233,11 +249,7 @@ class FingerSynthesizer:
         if limits:
             lower = np.array([limits.get(n, (-np.inf, np.inf))[0] for n in names], dtype=float)
             upper = np.array([limits.get(n, (-np.inf, np.inf))[1] for n in names], dtype=float)
-        estimator = self.model.estimator(
-            side, output=self.config.estimator_output,
-            regression=REGRESSION_MODES[self.config.estimator_regression],
-            smoothing=self.config.switch_smoothing, follow_time=self.config.follow_time,
-            follow_feedforward=self.config.follow_feedforward)
+        estimator = self.model.estimator(side, **self.estimator_options[side])
         # The pose the EASE fallback heads for is the estimator's own (its output before the
         # first frame).
         relaxed = estimator.relaxed_pose
