@@ -15,7 +15,7 @@
 """The ridge read-out: its fit, its storage with the model and its blend into the output."""
 
 from finger_synth.evaluation.synthetic import make_synthetic_chains
-from finger_synth.learn import ridge_readout, training
+from finger_synth.learn import ridge_readout, training, training_params
 from finger_synth.learn.estimator import FingerEstimator
 from finger_synth.learn.features import hand_features, HandFeatureSpec
 from finger_synth.learn.hhmm import HierarchicalHMM
@@ -106,8 +106,8 @@ def test_blend_options_are_checked():
         ridge_readout.RidgeBlend(model.readout_gain_, model.readout_offset_, 0.5, -1.0)
     with pytest.raises(ValueError, match='readout: expected gain'):
         model.set_readout(np.zeros((N_HAND, N_FINGER)), np.zeros(N_FINGER))
-    with pytest.raises(training.TrainingParamError, match='readout_ridge'):
-        training.TrainingParams(readout_ridge=-0.1)
+    with pytest.raises(training_params.TrainingParamError, match='readout_ridge'):
+        training_params.TrainingParams(readout_ridge=-0.1)
 
 
 @pytest.fixture(scope='module')
@@ -143,6 +143,7 @@ def test_training_fits_the_read_out_under_sensor_noise_and_the_model_file_keeps_
     out = loaded.readout_offset_ + loaded.readout_gain_ @ features[0]
     np.testing.assert_allclose(
         model.estimator('right', readout_blend=1.0).filter(features[0]).fingers, out)
-    without = training.train_takes(takes, hands='right', params={'max_clusters': 4})
+    without = training.train_takes(takes, hands='right',
+                                   params={'max_clusters': 4, 'readout_ridge': None})
     assert without.hands['right'].readout_gain_ is None
     assert 'readout_gain' not in without.hands['right'].to_arrays()

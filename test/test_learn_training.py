@@ -19,7 +19,7 @@ import json
 
 from finger_synth.corpus.generator import generate_corpus, TakeSpec
 from finger_synth.learn import takes as take_loading
-from finger_synth.learn import training, training_pool, training_summary
+from finger_synth.learn import training, training_params, training_pool, training_summary
 from finger_synth.learn.features import hand_features, HandFeatureSpec
 from finger_synth.learn.model_file import load_model, save_model
 from finger_synth.learn.segmentation import Phase
@@ -180,8 +180,8 @@ def test_the_model_file_round_trip_keeps_the_spec_and_summary(model, tmp_path):
         HandFeatureSpec.from_dict(model.feature_spec)
     assert loaded.metadata['summary']['hands']['right']['phases'] == \
         model.metadata['summary']['hands']['right']['phases']
-    assert training.TrainingParams.from_dict(loaded.training_params) == \
-        training.TrainingParams.from_dict(model.training_params)
+    assert training_params.TrainingParams.from_dict(loaded.training_params) == \
+        training_params.TrainingParams.from_dict(model.training_params)
 
 
 def test_one_hand_and_the_paper_variant(takes):
@@ -206,14 +206,15 @@ def test_train_from_directories_records_a_data_fingerprint(corpus, tmp_path):
 
 
 def test_training_params_validate_and_round_trip():
-    params = training.TrainingParams(static_threshold=0.2, feature_weights={'delta_v': 0.5},
-                                     hhmm={'reg_rel': 0.05})
-    again = training.TrainingParams.from_dict(json.loads(json.dumps(params.to_dict())))
+    params = training_params.TrainingParams(static_threshold=0.2,
+                                            feature_weights={'delta_v': 0.5},
+                                            hhmm={'reg_rel': 0.05})
+    again = training_params.TrainingParams.from_dict(json.loads(json.dumps(params.to_dict())))
     assert again == params
     for bad in ({'min_length': 0}, {'member_fingers': 'all'}, {'feature_groups': ['x']},
                 {'colour': 1}, {'hhmm': {'n_hand_features': 3}}, {'fps': -30}):
         with pytest.raises(ValueError):
-            training.TrainingParams.from_dict(bad)
+            training_params.TrainingParams.from_dict(bad)
 
 
 def _labels_error(tmp_path, text, corpus):
@@ -309,15 +310,16 @@ def test_split_labels_gives_one_chain_per_cluster_and_class():
     fingers = [np.full((14, 20), 0.3) + rng.normal(scale=1e-3, size=(14, 20)) for _ in range(8)]
     hands = [rng.normal(size=(14, 5)) for _ in range(8)]
     labels = ['calm', 'chop'] * 4
-    params = training.TrainingParams(max_clusters=1)
+    params = training_params.TrainingParams(max_clusters=1)
     mixed = training_pool.phase_chains(1, wrists, fingers, hands, labels, params)
-    split = training_pool.phase_chains(1, wrists, fingers, hands, labels,
-                                       training.TrainingParams(max_clusters=1, split_labels=True))
+    split = training_pool.phase_chains(
+        1, wrists, fingers, hands, labels,
+        training_params.TrainingParams(max_clusters=1, split_labels=True))
     assert [c.label for c in mixed] == ['calm']
     assert [c.label for c in split] == ['calm', 'chop']
     assert [c.cluster for c in split] == [0, 1]
-    with pytest.raises(training.TrainingParamError, match='split_labels'):
-        training.TrainingParams(split_labels='yes')
+    with pytest.raises(training_params.TrainingParamError, match='split_labels'):
+        training_params.TrainingParams(split_labels='yes')
 
 
 def test_split_labels_trains_end_to_end_with_at_least_the_default_sub_models(takes, model):

@@ -239,7 +239,7 @@ def test_node_and_training_defaults_are_the_evaluated_settings():
     # read-out parameters and the training defaults behind `finger_synth train`.
     from finger_synth.evaluation.methods import OURS_ESTIMATOR, OURS_TRAINING
     from finger_synth.learn.readout_defaults import REGRESSION_MODES
-    from finger_synth.learn.training import TrainingParams
+    from finger_synth.learn.training_params import TrainingParams
     table = finger_synth_node.PARAMETERS
     assert table['estimator_output'][0] == OURS_ESTIMATOR['output']
     assert REGRESSION_MODES[table['estimator_regression'][0]] == OURS_ESTIMATOR['regression']

@@ -103,7 +103,7 @@ def _param_error(args, error, text, overrides):
 
 def run(args):
     """Train, write the model, print the summary; return 0, or 2 on bad input."""
-    from finger_synth.learn import training, training_summary
+    from finger_synth.learn import training, training_params, training_summary
     from finger_synth.learn.model_file import save_model
 
     out_dir = os.path.dirname(os.path.abspath(args.out))
@@ -114,8 +114,8 @@ def run(args):
         params, text = _read_params(args.params)
         overrides = _overrides(args)
         try:
-            params = training.TrainingParams.from_dict(dict(params, **overrides))
-        except training.TrainingParamError as error:
+            params = training_params.TrainingParams.from_dict(dict(params, **overrides))
+        except training_params.TrainingParamError as error:
             raise ValueError(_param_error(args, error, text, overrides)) from None
         model = training.train(args.data_dirs, skeleton=args.skeleton, hands=args.hands,
                                params=params, progress=not args.quiet, workers=args.workers)

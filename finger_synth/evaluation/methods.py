@@ -36,9 +36,9 @@ from finger_synth.learn.features import hand_features
 from finger_synth.learn.features import HandFeatureStream
 from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.learn.training import fitted_spec
-from finger_synth.learn.training import PAPER_PARAMS
 from finger_synth.learn.training import train_takes
-from finger_synth.learn.training import TrainingParams
+from finger_synth.learn.training_params import PAPER_PARAMS
+from finger_synth.learn.training_params import TrainingParams
 from finger_synth.learn.wrist_signal import wrist_signal
 from finger_synth.motion.sides import hand_sides
 import numpy as np

@@ -46,7 +46,7 @@ from finger_synth.evaluation.methods import MeanPoseMethod
 from finger_synth.evaluation.methods import stream_features
 from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.training import fitted_spec
-from finger_synth.learn.training import TrainingParams
+from finger_synth.learn.training_params import TrainingParams
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.simulator import SensorNoise
 from finger_synth.sensor.simulator import SimulatedSensor
