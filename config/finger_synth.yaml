@@ -22,7 +22,7 @@ finger_synth_node:
     # Estimator read-out (likeliest, submodel, mixture), how h_t moves the finger means (none,
     # state, pooled) and the smoothing across sub-model switches in frames: the evaluated
     # defaults (finger_synth.learn.readout_defaults.READOUT).
-    estimator_output: submodel
+    estimator_output: mixture
     estimator_regression: none
     switch_smoothing: 1.0
     # Critically damped follower of the estimator's output, frames (0: none), and the share of

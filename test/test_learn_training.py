@@ -310,7 +310,7 @@ def test_split_labels_gives_one_chain_per_cluster_and_class():
     fingers = [np.full((14, 20), 0.3) + rng.normal(scale=1e-3, size=(14, 20)) for _ in range(8)]
     hands = [rng.normal(size=(14, 5)) for _ in range(8)]
     labels = ['calm', 'chop'] * 4
-    params = training_params.TrainingParams(max_clusters=1)
+    params = training_params.TrainingParams(max_clusters=1, split_labels=False)
     mixed = training_pool.phase_chains(1, wrists, fingers, hands, labels, params)
     split = training_pool.phase_chains(
         1, wrists, fingers, hands, labels,
@@ -322,11 +322,13 @@ def test_split_labels_gives_one_chain_per_cluster_and_class():
         training_params.TrainingParams(split_labels='yes')
 
 
-def test_split_labels_trains_end_to_end_with_at_least_the_default_sub_models(takes, model):
-    split = training.train_takes(takes, hands='right', params={'split_labels': True})
-    assert split.training_params['split_labels'] is True
-    default = model.hands['right']
-    hhmm = split.hands['right']
+def test_split_labels_trains_end_to_end_with_at_least_the_unsplit_sub_models(takes, model):
+    # split_labels is the default: the fixture's model is split, one trained without is not.
+    assert model.training_params['split_labels'] is True
+    unsplit = training.train_takes(takes, hands='right', params={'split_labels': False})
+    assert unsplit.training_params['split_labels'] is False
+    default = unsplit.hands['right']
+    hhmm = model.hands['right']
     for phase in range(5):
         assert np.count_nonzero(hhmm.submodel_phase_ == phase) >= \
             np.count_nonzero(default.submodel_phase_ == phase)

@@ -25,12 +25,15 @@ The node names the regression by a word, since a ROS parameter has one type:
 """
 
 # Chosen across the generated corpora of both styles and the real takes (README, evaluation):
-# the likeliest sub-model's states, their plain finger means (the per-state regression on h_t
-# passed sensor jitter through its gains: three times the jerk for no accuracy), a one-frame
-# switch smoothing, a critically damped follower with full feed-forward (it bounds the jerk of
-# each step and follows a ramp without lag), and 0.4 of the output from the ridge read-out
-# (learn.ridge_readout; lower error on both real takes and all four generated corpora).
-READOUT = {'output': 'submodel', 'smoothing': 1.0, 'regression': False,
+# the posterior-weighted mean over all states (with training's class-pure sub-models,
+# split_labels, it had a lower error than the likeliest sub-model's states alone on three of
+# the four corpora and on both real takes), their plain finger means (the per-state
+# regression on h_t passed sensor jitter through its gains: three times the jerk for no
+# accuracy), a one-frame switch smoothing, a critically damped follower with full feed-forward
+# (it bounds the jerk of each step and follows a ramp without lag), and 0.4 of the output from
+# the ridge read-out (learn.ridge_readout; lower error on both real takes and all four
+# generated corpora).
+READOUT = {'output': 'mixture', 'smoothing': 1.0, 'regression': False,
            'follow_time': 3.0, 'follow_feedforward': 1.0, 'readout_blend': 0.4}
 
 REGRESSION_MODES = {'none': False, 'state': True, 'pooled': 'pooled'}

@@ -45,7 +45,8 @@ PAPER_PARAMS = {'feature_groups': ('upper_arm', 'forearm', 'hand', 'shoulder_vel
                                    'elbow_velocity', 'wrist_velocity', 'delta_d', 'delta_v'),
                 'feature_smoothing': 0.0, 'cluster_wrist_weight': 0.0, 'min_variance': 0.0,
                 'max_clusters': 12, 'max_cluster_share': 1.0,
-                'member_fingers': 'representative', 'hhmm': {}, 'readout_ridge': None}
+                'member_fingers': 'representative', 'split_labels': False, 'hhmm': {},
+                'readout_ridge': None}
 
 
 class TrainingParamError(ValueError):
@@ -134,7 +135,8 @@ class TrainingParams:
     split_labels : bool
         Split every cluster into one sub-model per class label of its members, so that no
         sub-model mixes classes (:func:`~finger_synth.learn.training_pool.label_groups`;
-        no effect on unlabelled takes).
+        no effect on unlabelled takes). On by default: the solo style's classes share wrist
+        paths and hand shapes, and merged sub-models voted for the majority class.
     seed : int
         Seed of k-means.
     feature_groups : tuple[str, ...]
@@ -169,7 +171,7 @@ class TrainingParams:
     min_variance: float = 0.97
     cluster_wrist_weight: float = 6.0
     member_fingers: str = 'own'
-    split_labels: bool = False
+    split_labels: bool = True
     seed: int = 0
     feature_groups: tuple = DEFAULT_GROUPS
     feature_weights: dict = dataclasses.field(default_factory=dict)
