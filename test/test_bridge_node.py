@@ -125,23 +125,26 @@ def test_file_source_publishes_tf_tracking_markers_and_static_mounts(tmp_path):
     graph = Graph(source='file', file_path=str(path), loop=True, mount_parent_frame='world',
                   mount_xyz=[0.5, 0.0, 1.2], hand_body_ids=[1, 2])
     try:
-        assert graph.spin_until(lambda: len(graph.tf) >= 24 and len(graph.tracking) >= 24
+        assert graph.spin_until(lambda: len(graph.tf) >= 12 and len(graph.tracking) >= 24
                                 and graph.static and graph.markers)
         first = graph.tf[0]
-        # One TFMessage per body and frame, every transform of it with one stamp.
+        # One TFMessage per sensor frame holding both bodies, every transform with one stamp.
         assert len({stamp_s(t.header.stamp) for t in first.transforms}) == 1
-        assert len(first.transforms) == N_JOINTS - 1
+        assert len(first.transforms) == 2 * (N_JOINTS - 1)
+        assert {t.child_frame_id.rpartition('_')[2] for t in first.transforms} == {'1', '2'}
         assert 'foot_right_1' not in graph.children(1) and 'wrist_right_2' in graph.children(2)
         # The sensor clock keeps the file's spacing (30 Hz) on ROS time.
         body1 = [stamp_s(m.transforms[0].header.stamp) for m in graph.tf
                  if m.transforms[0].child_frame_id.endswith('_1')]
         np.testing.assert_allclose(np.diff(body1), 1 / 30, atol=1e-6)
         assert abs(body1[0] - time.time()) < 30.0
+        # Tracking stays one message per body, stamped as the TF of its sensor frame.
+        assert [m.status[0].name for m in graph.tracking[:2]] == ['body_1', 'body_2']
         # The inverse layout gives the file's body back, tracking states included.
         status = next(s for msg in graph.tracking for s in msg.status if s.name == 'body_2')
         states = tracking_from_key_values([(kv.key, kv.value) for kv in status.values])
-        msg2 = next(m for m in graph.tf if m.transforms[0].child_frame_id.endswith('_2'))
-        back = frame_from_transforms(plain(msg2), 2, 'kinect_sensor', tracking=states)
+        body2 = [t for t in plain(first) if t[1].endswith('_2')]
+        back = frame_from_transforms(body2, 2, 'kinect_sensor', tracking=states)
         original = groups[0][1]
         present = original.tracking != TrackingState.NOT_TRACKED
         np.testing.assert_allclose(back.positions[present], original.positions[present],

@@ -15,13 +15,13 @@
 """
 kinect_bridge: publish tracked bodies from a skeleton source as TF, markers and tracking state.
 
-Per sensor frame and body (one message each, all with the same stamp):
+Per sensor frame (all messages with the sensor frame's stamp):
 
-- ``/tf`` (tf2_msgs/TFMessage, reliable, depth 100): ``<sensor_frame> ->
-  <frame_prefix><snake_joint>_<body_id>`` for every tracked or inferred joint
-  (:func:`finger_synth.sensor.tf_layout.skeleton_transforms`); joints not tracked are left out.
-- ``<tracking_topic>`` (default ``body_tracking``, diagnostic_msgs/DiagnosticArray): one
-  status per body, ``name`` ``body_<id>``, ``hardware_id`` the body id, ``values`` one
+- ``/tf`` (tf2_msgs/TFMessage, reliable, depth 100), ONE message for all bodies:
+  ``<sensor_frame> -> <frame_prefix><snake_joint>_<body_id>`` for every tracked or inferred
+  joint (:func:`finger_synth.sensor.tf_layout.skeleton_transforms`), untracked ones left out.
+- ``<tracking_topic>`` (default ``body_tracking``, diagnostic_msgs/DiagnosticArray), one
+  message per body: a status ``name`` ``body_<id>``, ``hardware_id`` the id, ``values`` one
   KeyValue per joint (``<snake_joint>``: ``tracked`` | ``inferred`` | ``not_tracked``); the
   header stamp equals the TF stamp (:func:`~finger_synth.sensor.tf_layout.tracking_key_values`).
 - ``<marker_topic>`` (default ``skeleton_markers``, visualization_msgs/MarkerArray): per body
@@ -38,14 +38,11 @@ Stamps (``time_mode``): ``sensor`` keeps the source's own clock, anchored to ROS
 first frame and re-anchored when it runs backwards or drifts more than ``max_clock_offset``
 from now(); sources with no clock (osc, json_stream messages without ``t``) are stamped with
 now() on receipt, and azure_kinect keeps the driver's stamps; ``receipt`` stamps everything
-with now(). Every decision (parameters, the source, stamps, grouping per sensor frame, which
-bodies to hold) lives in :mod:`finger_synth.sources.bridge`, the layout in
-:mod:`finger_synth.sensor.tf_layout`; this node only converts to messages and publishes. The
-messages cached per body are freed when the body is unseen for
-:data:`~finger_synth.sources.bridge.BODY_TIMEOUT_S`, and at most
-:data:`~finger_synth.sources.bridge.MAX_HELD_BODIES` bodies are held. Bad input is dropped
-with a throttled warning; the node exits with code 1 only when its source cannot start (bad
-parameter, unreadable file, port in use).
+with now(). Every decision (parameters, source, stamps, grouping per sensor frame, bodies held
+and freed) lives in :mod:`finger_synth.sources.bridge`, the layout in
+:mod:`finger_synth.sensor.tf_layout`; this node only converts to messages and publishes. Bad
+input is dropped with a throttled warning; the node exits with code 1 only when its source
+cannot start (bad parameter, unreadable file, port in use).
 """
 
 import sys
@@ -120,8 +117,7 @@ class KinectBridge(Node):
         return self.source.throttle.dropped + self.throttle.dropped
 
     def _publish_static(self) -> None:
-        v = self.values
-        stamp = self.get_clock().now().to_msg()
+        v, stamp = self.values, self.get_clock().now().to_msg()
         transforms = ([mount_transform(v['mount_parent_frame'], self.sensor_frame,
                                        v['mount_xyz'], v['mount_rpy'])]
                       if v['mount_parent_frame'] else [])
@@ -156,30 +152,35 @@ class KinectBridge(Node):
         if not frames:
             return
         now = self.get_clock().now().nanoseconds * 1e-9
-        markers = None
-        if self._markers is not None and self._marker_gate.due(now):
-            markers = MarkerArray()
+        due = self._markers is not None and self._marker_gate.due(now)
+        markers = MarkerArray() if due else None
         for sensor_time, bodies in group_by_time(frames, self.values['max_bodies']):
             stamp = _time_msg(self.stamper.stamp(sensor_time, now))
+            transforms, tracking = [], []
             for frame in bodies:
                 for evicted in self.bodies.seen(frame.body_id, now):
                     self.messages.forget(evicted)
                 try:
-                    self._publish_body(frame, stamp, markers)
+                    self._add_body(frame, stamp, transforms, tracking, markers)
                 except Exception as error:  # noqa: B902 - one bad frame must not end the node
                     self.throttle.drop(f'body {frame.body_id}: {type(error).__name__}: '
                                        f'{error}')
+            if transforms:
+                # All bodies of a sensor frame in one message: one callback downstream.
+                self._tf.publish(TFMessage(transforms=transforms))
+            for msg in tracking:
+                self._tracking.publish(msg)
         if markers is not None and markers.markers:
             self._markers.publish(markers)
         for body_id in self.bodies.expire(now):
             self.messages.forget(body_id)
 
-    def _publish_body(self, frame, stamp, markers: MarkerArray | None) -> None:
+    def _add_body(self, frame, stamp, transforms, tracking, markers) -> None:
         tf = self.messages.tf(frame, stamp)
         if tf is None:
             return
-        self._tf.publish(tf)
-        self._tracking.publish(self.messages.tracking(frame, stamp, len(tf.transforms)))
+        tracking.append(self.messages.tracking(frame, stamp, len(tf.transforms)))
+        transforms.extend(tf.transforms)
         self.frames_published += 1
         if markers is not None:
             markers.markers.extend(self.messages.markers(frame, stamp))
