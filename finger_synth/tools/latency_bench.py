@@ -16,8 +16,9 @@ r"""
 Latency benchmark of finger_synth_node: TF in, JointState out, over DDS, at 30 Hz.
 
 Starts the synthesis node as its own process, publishes ``/tf`` for 1..N bodies from this
-process at the sensor rate (one TFMessage per body and frame, as the bridge does, stamped
-with now()), and receives ``/finger_joint_states``. Latency is receive time minus the header
+process at the sensor rate (one TFMessage per frame holding every body, as the bridge does, or
+with ``--tf-layout body`` one per body and frame, as some other publishers do; stamped with
+now()), and receives ``/finger_joint_states``. Latency is receive time minus the header
 stamp the node echoes: DDS both ways plus gathering, features, estimator and publishing. Also
 reported: the node's own processing time (status ``latency_ms``, sampled at the node's
 ``status_rate``), the node process's CPU time per answered body-frame (user + system, all its
@@ -59,6 +60,7 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 RATE = 30.0
+TF_LAYOUTS = ('frame', 'body')  # one TFMessage per frame for all bodies, or per body
 _BASE_NS = 1_700_000_000 * 10**9
 # A busy loop: one burner keeps one core busy.
 BURNER = 'while True:\n    pass\n'
@@ -112,12 +114,14 @@ def stop_burners(burners) -> None:
         burner.wait()
 
 
-def _tf_messages(frames, stamp_ns):
-    """One TFMessage per body, every transform stamped ``stamp_ns``."""
+def _tf_messages(frames, stamp_ns, layout='frame'):
+    """One TFMessage for all bodies (``layout`` 'frame') or one per body ('body')."""
     sec, nanosec = divmod(stamp_ns, 10**9)
     out = []
     for frame in frames:
-        msg = TFMessage()
+        if layout == 'body' or not out:
+            msg = TFMessage()
+            out.append(msg)
         for parent, child, translation, rotation in skeleton_transforms(frame):
             t = TransformStamped()
             t.header.stamp.sec, t.header.stamp.nanosec = sec, nanosec
@@ -126,17 +130,16 @@ def _tf_messages(frames, stamp_ns):
             tr.x, tr.y, tr.z = (float(v) for v in translation)
             q.x, q.y, q.z, q.w = (float(v) for v in rotation)
             msg.transforms.append(t)
-        out.append(msg)
     return out
 
 
-def in_process_cpu(model_path, n_bodies: int, n_frames: int) -> float:
+def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'frame') -> float:
     """
     CPU ms per body-frame of the node's TF path without DDS, on the bench's own messages.
 
     ``read_tf`` and ``FingerSynthesizer.process`` (the node's parameter defaults) over
-    ``n_frames`` frames of ``n_bodies`` bodies, one serialised TFMessage per body and frame;
-    the first tenth warms up and is not counted.
+    ``n_frames`` frames of ``n_bodies`` bodies, serialised TFMessages in ``layout`` (see
+    :func:`_tf_messages`); the first tenth warms up and is not counted.
     """
     from finger_synth.synthesis.parameters import PARAMETERS, synthesizer_from_parameters
     values = {name: default for name, (default, _) in PARAMETERS.items()}
@@ -147,7 +150,7 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int) -> float:
               for b in range(n_bodies)]
     period_ns = int(round(1e9 / RATE))
     data = [[bytes(serialize_message(m)) for m in
-             _tf_messages([body[i] for body in frames], _BASE_NS + i * period_ns)]
+             _tf_messages([body[i] for body in frames], _BASE_NS + i * period_ns, layout)]
             for i in range(n_frames)]
     warm = n_frames // 10
     answered = 0
@@ -165,7 +168,7 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int) -> float:
 class Probe:
     """Publish TF for ``n_bodies`` at RATE and time the JointStates that come back."""
 
-    def __init__(self, context, n_bodies: int, seconds: float):
+    def __init__(self, context, n_bodies: int, seconds: float, layout: str = 'frame'):
         self.node = rclpy.create_node('finger_synth_latency_probe', context=context)
         self.n_bodies = n_bodies
         self.seconds = seconds
@@ -183,7 +186,8 @@ class Probe:
         frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
                   for b in range(n_bodies)]
         # Built before the run, so that this process spends the run publishing and timing.
-        self.messages = [_tf_messages([body[i] for body in frames], 0) for i in range(n_frames)]
+        self.messages = [_tf_messages([body[i] for body in frames], 0, layout)
+                         for i in range(n_frames)]
 
     def _on_state(self, msg):
         now = time.time_ns()
@@ -286,10 +290,10 @@ def format_table(results) -> str:
 def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path):
     """Start the node (and the burners), measure one run; its result, or None if no node."""
     burners = start_burners(n_burners)
-    in_process = in_process_cpu(model, n_bodies, args.in_process_frames)
+    in_process = in_process_cpu(model, n_bodies, args.in_process_frames, args.tf_layout)
     log = open(log_path, 'w')
     process = start_node(model, log, n_bodies)
-    probe = Probe(context, n_bodies, args.seconds)
+    probe = Probe(context, n_bodies, args.seconds, args.tf_layout)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe.node)
     thread = threading.Thread(target=executor.spin, daemon=True)
@@ -331,6 +335,9 @@ def main(argv=None) -> int:
                         'count (default: 0)')
     parser.add_argument('--in-process-frames', type=int, default=300,
                         help='frames of the in-process timing before each run (default: 300)')
+    parser.add_argument('--tf-layout', choices=TF_LAYOUTS, default='frame',
+                        help="'frame': one TFMessage per frame for all bodies (the bridge's); "
+                        "'body': one per body and frame (default: frame)")
     parser.add_argument('--json', help='write the results here')
     args = parser.parse_args(argv)
     if min(args.burners) < 0 or min(args.bodies) < 1 or args.in_process_frames < 10:
@@ -356,6 +363,7 @@ def main(argv=None) -> int:
             rclpy.shutdown(context=context)
     report = {'model': str(args.model or 'synthetic'), 'rate_hz': RATE,
               'blas_threads': os.environ.get('OPENBLAS_NUM_THREADS', 'unset'),
+              'tf_layout': args.tf_layout,
               'results': results}
     print(format_table(results))
     if args.json:
