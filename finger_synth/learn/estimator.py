@@ -188,6 +188,7 @@ class FingerEstimator:
     def reset(self):
         """Forget the past: the next frame starts from the initial distribution."""
         self._alpha = None
+        self._prediction = None  # (predicted, keep, n_active) of the next frame, once asked
         self._gap = 0
         self._previous = None
         self._last_submodel = -1
@@ -211,7 +212,7 @@ class FingerEstimator:
         return posterior
 
     # ------------------------------------------------------------------ per frame
-    def filter(self, h):  # noqa: A003 - the name the contract and XMM use
+    def filter(self, h, all_emissions=None):  # noqa: A003 - the name the contract and XMM use
         """
         Consume one hand frame and return the estimate.
 
@@ -219,6 +220,9 @@ class FingerEstimator:
         ----------
         h
             (H,) hand features; any non-finite value marks the frame missing.
+        all_emissions
+            optional (S,) :meth:`all_emissions` row of ``h``, used where the frame takes the
+            all-state path (:meth:`wants_all_emissions`); computed here when None.
 
         Returns
         -------
@@ -235,20 +239,14 @@ class FingerEstimator:
         if not np.isfinite(h).all():
             return self._missing()
         model = self._model
-        if self._alpha is None:
-            predicted = model.state_startprob_
-        else:
-            predicted = model.predict_step(self._alpha)
-        keep = predicted > self.prune_threshold
-        n_active = int(np.count_nonzero(keep))
-        if n_active == 0:
-            keep = predicted > 0
-            n_active = int(np.count_nonzero(keep))
+        predicted, keep, n_active = self._predicted()
+        self._prediction = None
         if n_active > _DENSE_SHARE * model.n_states_:
             # Most states carry mass: contiguous all-state kernels, pruned states masked.
             with np.errstate(divide='ignore'):
                 weights = np.log(predicted)
-            weights += model.emission_log_likelihood(h)
+            weights += (model.emission_log_likelihood(h) if all_emissions is None
+                        else all_emissions)
             if n_active < model.n_states_:
                 weights[~keep] = -np.inf
             active = None
@@ -272,7 +270,33 @@ class FingerEstimator:
         self._gap = 0
         return self._read_out(h, active, n_active, float(peak + math.log(total)), valid=True)
 
+    def wants_all_emissions(self):
+        """Return whether the next finite frame evaluates the emissions of all states."""
+        return self._predicted()[2] > _DENSE_SHARE * self._model.n_states_
+
+    def all_emissions(self, hand_frames):
+        """
+        Return the (B, S) log-densities of all states at (B, H) finite ``hand_frames``.
+
+        One pass over the emission factors for all B (hands of one model, each then given its
+        row by ``filter(h, all_emissions=row)`` where :meth:`wants_all_emissions`).
+        """
+        return self._model.emission_log_likelihood(np.asarray(hand_frames, dtype=np.float64))
+
+    def _predicted(self):
+        """(S,) prediction, the states above the prune threshold and their count, kept."""
+        if self._prediction is None:
+            model = self._model
+            predicted = (model.state_startprob_ if self._alpha is None
+                         else model.predict_step(self._alpha))
+            keep = predicted > self.prune_threshold
+            if not keep.any():
+                keep = predicted > 0
+            self._prediction = (predicted, keep, int(np.count_nonzero(keep)))
+        return self._prediction
+
     def _missing(self):
+        self._prediction = None
         self._gap += 1
         # Whatever the output does next starts from the held value (no velocity carried over).
         self._reentry = True

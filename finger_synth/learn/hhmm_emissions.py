@@ -162,11 +162,18 @@ class HandEmissions:
         """
         Hand log-densities of all S states at once (see :meth:`some_states`).
 
+        ``h`` (H,) gives (S,); (B, H), B frames (hands of several bodies), gives (B, S), for
+        'full' as one (S H, H) x (H, B) product that reads the whitening factors once for all
+        B (they are megabytes, and the product is memory-bound); equal to B single calls to
+        rounding (summation order), and a single (1, H) row is exactly the single call.
+
         Cost per frame: 'tied_phase' five H x H whitenings plus one (S, H) matrix-vector
         product (split per phase when the sub-models are sorted by phase); 'tied' K
         whitenings plus one dot of H per state; 'diag' one (S, 2H) product; 'full' one
         H x H product per state (S x H x H multiply-adds, the dearest by a factor H).
         """
+        if h.ndim == 2:
+            return self._all_states_batch(h)
         ctype = self.covariance_type
         centred = h - self._hand_centre
         if ctype == 'full':
@@ -205,3 +212,15 @@ class HandEmissions:
                 out -= 0.5 * np.take(squared, self.state_submodel)
         out += self._emission_const
         return out
+
+    def _all_states_batch(self, frames):
+        """(B, S) log-densities of (B, H) ``frames``, see :meth:`all_states`."""
+        n_frames = frames.shape[0]
+        if self.covariance_type != 'full' or n_frames == 1:
+            # The other types' products are H times cheaper: row by row is near the batch.
+            return np.array([self.all_states(h) for h in frames]).reshape(n_frames, -1)
+        # (B, H) x (H, S H): each frame's whitened values contiguous, as in the single call.
+        white = ((frames - self._hand_centre) @ self._whitening_rows.T).reshape(
+            n_frames, self.n_states, -1)
+        white -= self._white_means
+        return self._log_norm - 0.5 * np.einsum('bsh,bsh->bs', white, white)
