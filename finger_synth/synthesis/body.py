@@ -97,7 +97,7 @@ class HandPipeline:
     """
     Estimator and output shaper of one hand (its features come from the body's stream).
 
-    ``estimator`` has ``reset()`` and ``filter(h) -> EstimatorOutput``; ``lower``/``upper``
+    ``estimator`` is a :class:`~finger_synth.learn.estimator.FingerEstimator`; ``lower``/``upper``
     (n_joints,) radians clip the estimate (None: no clipping).
     """
 
@@ -116,11 +116,14 @@ class HandPipeline:
         if shaper:
             self.shaper.reset()
 
-    def step(self, features, frame: AssembledFrame, failure: str = '') -> tuple[HandResult, str]:
+    def step(self, features, frame: AssembledFrame, failure: str = '',
+             all_emissions=None) -> tuple[HandResult, str]:
         """
         Run one frame's (n_hand,) ``features``; return the result and '' or why it was invalid.
 
-        ``failure`` says why the features could not be computed (``features`` is then unused).
+        ``failure`` says why the features could not be computed (``features`` is then unused);
+        ``all_emissions`` is the estimator's (S,) all-state emissions of ``features`` when the
+        caller computed them with other hands' (:func:`shared_emissions`), else None.
         """
         problem = failure
         estimate = None
@@ -128,7 +131,8 @@ class HandPipeline:
         fingers = self.shaper.relaxed_pose
         if not failure:
             try:
-                estimate = self.estimator.filter(features)
+                estimate = (self.estimator.filter(features) if all_emissions is None else
+                            self.estimator.filter(features, all_emissions=all_emissions))
                 fingers = self._clip(np.asarray(estimate.fingers, dtype=float))
                 valid = bool(estimate.valid)
                 if not valid:
@@ -148,6 +152,49 @@ class HandPipeline:
         if self.lower is None:
             return fingers
         return np.clip(fingers, self.lower, self.upper)
+
+
+class StartedFrame(NamedTuple):
+    """A frame between :meth:`BodySynthesizer.begin` and ``finish``: its hand feature rows."""
+
+    frame: AssembledFrame
+    rows: Any  # (n_hands, n_hand) features, or a None per hand when they failed
+    failure: str  # why the features could not be computed, '' when they could
+
+
+def shared_emissions(started: list) -> dict:
+    """
+    All-state emissions of several bodies' hands, one pass per model for those that share one.
+
+    Parameters
+    ----------
+    started
+        ``[(BodySynthesizer, StartedFrame), ...]``, one frame per body.
+
+    Returns
+    -------
+    ``{body_id: {side: (S,) emissions}}`` for the hands whose estimator evaluates all states
+    on this frame (``wants_all_emissions``) and whose model at least one other such hand
+    shares; every other hand computes its own emissions in ``filter``.
+
+    """
+    groups = {}  # model -> [(body id, side, estimator, row)]
+    for body, frame in started:
+        if frame.failure:
+            continue
+        for (side, hand), row in zip(body.hands.items(), frame.rows):
+            estimator = hand.estimator
+            if np.isfinite(row).all() and estimator.wants_all_emissions():
+                groups.setdefault(id(estimator.hhmm), []).append(
+                    (body.body_id, side, estimator, row))
+    shared = {}
+    for members in groups.values():
+        if len(members) < 2:
+            continue
+        rows = members[0][2].all_emissions(np.stack([m[3] for m in members]))
+        for (body_id, side, _, _), emissions in zip(members, rows):
+            shared.setdefault(body_id, {})[side] = emissions
+    return shared
 
 
 class BodySynthesizer:
@@ -188,6 +235,18 @@ class BodySynthesizer:
     def process(self, frame: AssembledFrame, receive_ns: int
                 ) -> tuple[BodyResult | None, list]:
         """Check the frame's stamp and run it; returns (result or None if dropped, notices)."""
+        started, notices = self.begin(frame, receive_ns)
+        if started is None:
+            return None, notices
+        return self.finish(started, notices)
+
+    def begin(self, frame: AssembledFrame, receive_ns: int
+              ) -> tuple['StartedFrame | None', list]:
+        """
+        First half of :meth:`process`: stamp checks, resets and the hand features.
+
+        Returns (the frame to :meth:`finish`, or None when it is dropped, notices so far).
+        """
         notices = []
         stamp = frame.stamp_ns
         if self.last_stamp_ns is not None:
@@ -213,15 +272,25 @@ class BodySynthesizer:
         self.last_stamp_ns = stamp
         self.last_receive_ns = receive_ns
         self.lost = False
-        failure = ''
         try:
-            rows = self.features.update(frame.frame)
+            return StartedFrame(frame, self.features.update(frame.frame), ''), notices
         except NUMERICAL_ERRORS as error:
-            rows = [None] * len(self.hands)
-            failure = f'{type(error).__name__}: {error}'
+            return (StartedFrame(frame, [None] * len(self.hands),
+                                 f'{type(error).__name__}: {error}'), notices)
+
+    def finish(self, started: 'StartedFrame', notices: list,
+               all_emissions: dict | None = None) -> tuple[BodyResult, list]:
+        """
+        Second half of :meth:`process`: every hand's estimator and shaper.
+
+        ``all_emissions`` maps a side to its estimator's all-state emissions of this frame
+        (:func:`shared_emissions`); the other hands compute their own.
+        """
+        frame, stamp = started.frame, started.frame.stamp_ns
+        all_emissions = all_emissions or {}
         results = {}
-        for (side, hand), row in zip(self.hands.items(), rows):
-            result, problem = hand.step(row, frame, failure)
+        for (side, hand), row in zip(self.hands.items(), started.rows):
+            result, problem = hand.step(row, frame, started.failure, all_emissions.get(side))
             results[side] = result
             if problem:
                 notices.append(Notice(NoticeKind.INVALID, self.body_id, stamp,

@@ -30,7 +30,8 @@ from finger_synth.learn.readout_defaults import READOUT, regression_mode, REGRES
 from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.kinect import JOINT_INDEX, SNAKE_NAMES
-from finger_synth.synthesis.body import BodySynthesizer, HandPipeline, Notice, NoticeKind
+from finger_synth.synthesis.body import (BodySynthesizer, HandPipeline, Notice, NoticeKind,
+                                         shared_emissions)
 from finger_synth.synthesis.easing import OutputShaper, ShaperConfig
 from finger_synth.synthesis.gathering import FrameAssembler, StampedTransform
 
@@ -172,8 +173,7 @@ class FingerSynthesizer:
                                        f'joint frames under {parents} ignored: the skeleton '
                                        'is expected under sensor_frame '
                                        f"'{self.config.sensor_frame}'"))
-        for frame in frames:
-            self._run(frame, receive_ns, step)
+        self._run(frames, receive_ns, step)
         return step
 
     def tick(self, now_ns: int) -> Step:
@@ -186,8 +186,7 @@ class FingerSynthesizer:
             except ValueError as error:
                 step.notices.append(Notice(NoticeKind.BAD_INPUT, body_id, now_ns, str(error)))
                 continue
-            for frame in frames:
-                self._run(frame, since, step)
+            self._run(frames, since, step)
         for body_id, body in list(self.bodies.items()):
             quiet = (now_ns - body.last_receive_ns) * 1e-9
             if quiet >= self.config.drop_timeout:
@@ -202,23 +201,59 @@ class FingerSynthesizer:
                 step.results.append(body.fall_back(now_ns))
         return step
 
-    def _run(self, frame, receive_ns: int, step: Step):
+    def _run(self, frames: list, receive_ns: int, step: Step):
+        """
+        Run frames of several bodies as one step per batch of distinct bodies.
+
+        The hands of a batch that evaluate all states get their emissions from one pass per
+        model (:func:`~finger_synth.synthesis.body.shared_emissions`); a body's second frame
+        in one call starts the next batch, as it needs the first one's recursion. Results and
+        notices come out in frame order, as frame by frame.
+        """
+        batch = []
+        for frame in frames:
+            if any(frame.body_id == f.body_id for f in batch):
+                self._run_batch(batch, receive_ns, step)
+                batch = []
+            batch.append(frame)
+        if batch:
+            self._run_batch(batch, receive_ns, step)
+
+    def _run_batch(self, frames: list, receive_ns: int, step: Step):
+        started = []  # (body or None, StartedFrame or None, notices)
+        for frame in frames:
+            notices = []
+            body = self._body(frame, notices)
+            begun = None
+            if body is not None:
+                begun, more = body.begin(frame, receive_ns)
+                notices.extend(more)
+            started.append((body, begun, notices))
+        shared = {}
+        if len(frames) > 1:
+            shared = shared_emissions([(body, begun) for body, begun, _ in started
+                                       if begun is not None])
+        for body, begun, notices in started:
+            if begun is not None:
+                result, notices = body.finish(begun, notices, shared.get(body.body_id))
+                step.results.append(result)
+            step.notices.extend(notices)
+
+    def _body(self, frame, notices: list) -> BodySynthesizer | None:
+        """Return the frame's body, created on its first frame; None beyond ``max_bodies``."""
         body = self.bodies.get(frame.body_id)
         if body is None:
             if len(self.bodies) >= self.config.max_bodies:
-                step.notices.append(Notice(NoticeKind.TOO_MANY_BODIES, frame.body_id,
-                                           frame.stamp_ns,
-                                           f'already following {len(self.bodies)} bodies '
-                                           f'(max_bodies): body ignored'))
-                return
+                notices.append(Notice(NoticeKind.TOO_MANY_BODIES, frame.body_id,
+                                      frame.stamp_ns,
+                                      f'already following {len(self.bodies)} bodies '
+                                      f'(max_bodies): body ignored'))
+                return None
             body = self._new_body(frame.body_id)
             self.bodies[frame.body_id] = body
-            step.notices.append(Notice(NoticeKind.NEW_BODY, frame.body_id, frame.stamp_ns,
-                                       'estimators created'))
-        result, notices = body.process(frame, receive_ns)
-        step.notices.extend(notices)
-        if result is not None:
-            step.results.append(result)
+            notices.append(Notice(NoticeKind.NEW_BODY, frame.body_id, frame.stamp_ns,
+                                  'estimators created'))
+        return body
 
     def _new_body(self, body_id: int) -> BodySynthesizer:
         hands = {side: self._new_hand(side) for side in self.config.sides}
