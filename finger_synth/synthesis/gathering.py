@@ -16,11 +16,11 @@
 Gather one body's joints for one sensor stamp out of a stream of TF transforms.
 
 The bridge publishes every tracked body as frames ``<prefix><snake_joint>_<body_id>`` under a
-sensor frame, one TFMessage per body and sensor frame. Other publishers share ``/tf`` (for
-example robot_state_publisher with the finger links), so anything that is not a body frame is
-ignored. A frame may arrive whole (one message) or split over several messages, down to one
-joint per message in any order (a tracker calling ``sendTransform`` once per joint): the joints
-of one body and stamp gather until the joints the hand features need
+sensor frame, all bodies of a sensor frame in one TFMessage. Other publishers share ``/tf``
+(for example robot_state_publisher with the finger links), so anything that is not a body
+frame is ignored. A frame may arrive whole (one message) or split over several messages, down
+to one joint per message in any order (a tracker calling ``sendTransform`` once per joint):
+the joints of one body and stamp gather until the joints the hand features need
 (:meth:`HandFeatureSpec.required_joints`) are all present. An incomplete frame waits for the
 rest of its stamp and is handed on as it is when a newer stamp of the same body arrives or the
 body is flushed (the caller flushes it once no joint of it has come for ``incomplete_wait``,
