@@ -103,20 +103,16 @@ class FingerSynthNode(Node):
     # -- callbacks ------------------------------------------------------------------------
     def _on_tf(self, data: bytes):
         started = time.perf_counter()
-        statuses = DiagnosticArray()
         try:
             transforms = read_tf(data)
             # Absurd numbers (inf, 1e300) are input faults the core turns into invalid frames;
-            # numpy's warnings about them would only flood the log. Each body is published as
-            # soon as it is done, before the next body of the message is computed.
+            # numpy's warnings about them would only flood the log.
             with np.errstate(all='ignore'):
-                step = self.synthesizer.process(
-                    transforms, self.get_clock().now().nanoseconds,
-                    lambda result: self._send(result, started, statuses))
+                step = self.synthesizer.process(transforms, self.get_clock().now().nanoseconds)
         except Exception as error:  # noqa: B902 - the node must outlive any bad message
             self._warn('internal', f'TF message skipped: {type(error).__name__}: {error}')
             return
-        self._publish(step, started, statuses)
+        self._publish(step, started)
 
     def _on_timer(self):
         started = time.perf_counter()
@@ -129,33 +125,30 @@ class FingerSynthNode(Node):
         self._publish(step, started)
 
     # -- output ---------------------------------------------------------------------------
-    def _publish(self, step, started: float, statuses=None):
-        """Log the step's notices, send its results (unless sent already), then the status."""
+    def _publish(self, step, started: float):
         for notice in step.notices:
             self._report(notice)
-        if statuses is None:
-            statuses = DiagnosticArray()
-            for result in step.results:
-                self._send(result, started, statuses)
+        if not step.results:
+            return
+        statuses = DiagnosticArray()
+        for result in step.results:
+            message = self._bodies.message(result.body_id, result.names)
+            data = message.fill(result.stamp_ns, result.positions)
+            self._publisher.publish(data)
+            if self.per_body_topics:
+                self._bodies.publisher(result.body_id).publish(data)
+            self.published += 1
+            if self._bag is not None:
+                self._bag.write_joint_state(self.output_topic, result.stamp_ns, message.names,
+                                            result.positions,
+                                            log_time_ns=self.get_clock().now().nanoseconds,
+                                            frame_id=message.frame_id)
+            now = time.perf_counter()
+            if self._status_due.due(result, now):
+                statuses.status.append(status_message(result, now - started))
         if statuses.status:
             statuses.header.stamp = self.get_clock().now().to_msg()
             self._status.publish(statuses)
-
-    def _send(self, result, started: float, statuses: DiagnosticArray):
-        message = self._bodies.message(result.body_id, result.names)
-        data = message.fill(result.stamp_ns, result.positions)
-        self._publisher.publish(data)
-        if self.per_body_topics:
-            self._bodies.publisher(result.body_id).publish(data)
-        self.published += 1
-        if self._bag is not None:
-            self._bag.write_joint_state(self.output_topic, result.stamp_ns, message.names,
-                                        result.positions,
-                                        log_time_ns=self.get_clock().now().nanoseconds,
-                                        frame_id=message.frame_id)
-        now = time.perf_counter()
-        if self._status_due.due(result, now):
-            statuses.status.append(status_message(result, now - started))
 
     def _report(self, notice):
         who = f'body {notice.body_id}: ' if notice.body_id >= 0 else ''

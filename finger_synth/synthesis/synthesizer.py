@@ -157,15 +157,8 @@ class FingerSynthesizer:
             raise ValueError(f'joint_names[{side!r}]: expected {width} distinct names, one per '
                              f'finger output of the model, got {names!r:.200}')
 
-    def process(self, transforms: Iterable[StampedTransform], receive_ns: int,
-                on_result=None) -> Step:
-        """
-        Take one TF message's transforms, arrived at node-clock ``receive_ns``.
-
-        ``on_result(result)``, when given, is called with each BodyResult as soon as its body
-        is done (so that the first body of a message can be published before the last is
-        computed); the results are in the returned Step all the same.
-        """
+    def process(self, transforms: Iterable[StampedTransform], receive_ns: int) -> Step:
+        """Take one TF message's transforms, arrived at node-clock ``receive_ns``."""
         step = Step()
         try:
             frames = self.assembler.add(transforms, receive_ns)
@@ -180,7 +173,7 @@ class FingerSynthesizer:
                                        f'joint frames under {parents} ignored: the skeleton '
                                        'is expected under sensor_frame '
                                        f"'{self.config.sensor_frame}'"))
-        self._run(frames, receive_ns, step, on_result)
+        self._run(frames, receive_ns, step)
         return step
 
     def tick(self, now_ns: int) -> Step:
@@ -208,7 +201,7 @@ class FingerSynthesizer:
                 step.results.append(body.fall_back(now_ns))
         return step
 
-    def _run(self, frames: list, receive_ns: int, step: Step, on_result=None):
+    def _run(self, frames: list, receive_ns: int, step: Step):
         """
         Run frames of several bodies as one step per batch of distinct bodies.
 
@@ -220,13 +213,13 @@ class FingerSynthesizer:
         batch = []
         for frame in frames:
             if any(frame.body_id == f.body_id for f in batch):
-                self._run_batch(batch, receive_ns, step, on_result)
+                self._run_batch(batch, receive_ns, step)
                 batch = []
             batch.append(frame)
         if batch:
-            self._run_batch(batch, receive_ns, step, on_result)
+            self._run_batch(batch, receive_ns, step)
 
-    def _run_batch(self, frames: list, receive_ns: int, step: Step, on_result):
+    def _run_batch(self, frames: list, receive_ns: int, step: Step):
         started = []  # (body or None, StartedFrame or None, notices)
         for frame in frames:
             notices = []
@@ -244,8 +237,6 @@ class FingerSynthesizer:
             if begun is not None:
                 result, notices = body.finish(begun, notices, shared.get(body.body_id))
                 step.results.append(result)
-                if on_result is not None:
-                    on_result(result)
             step.notices.extend(notices)
 
     def _body(self, frame, notices: list) -> BodySynthesizer | None:
