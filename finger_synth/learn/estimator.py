@@ -35,10 +35,8 @@ Pruning (documented thresholds): a state whose predicted probability is below
 a state whose posterior is below ``output_threshold`` is left out of the finger output, which
 is renormalised over the rest (exact with 0). The mass left out of the output is at most
 ``output_threshold`` times the number of states below it. The default prune threshold is tiny
-(1e-100) on purpose: on held-out takes of the default corpus, 1e-20 lost hypotheses the
-recursion later needed (the finger error doubled), 1e-30 still changed the outputs, while 1e-50
-and below gave outputs identical to the exact recursion and still skipped about half the states.
-A frame whose emissions are all zero in floating point (absurd input) is treated as missing.
+(1e-100): 1e-20 doubled the finger error on held-out takes, 1e-50 and below were exact and
+still skipped half the states. All-zero emissions (absurd input) count as a missing frame.
 
 Cost: the recursion runs on the model with its sub-models sorted by phase
 (:meth:`HierarchicalHMM.sorted_by_phase`; trained models are sorted already, others are copied
@@ -46,13 +44,11 @@ once), so every phase's states are one contiguous block. When more than a quarte
 states carry mass, the emissions, normalisation and posteriors are computed over all states'
 contiguous arrays (pruned states masked) and eq. 9 is one product over the chosen block:
 ``sum_j w_j (c_j + G_j h) = w @ c_block + (w @ G_block) h`` (per-sub-model gains: the weights
-summed per sub-model first), with no per-state copy of the gains; with few active states the
-rows are gathered. Both give the same numbers (to rounding) and cost O(S) per frame.
+summed per sub-model first); with few active states the rows are gathered (same numbers).
 
-Missing input: a frame with any NaN/inf feature makes a predict-only step (transition without
-emission); the finger output is held and flagged ``valid=False``. After more than ``max_gap``
-consecutive missing frames the recursion is dropped and the next valid frame restarts from the
-initial distribution.
+Missing input: a frame with any NaN/inf feature makes a predict-only step; the finger output is
+held and flagged ``valid=False``. After more than ``max_gap`` consecutive missing frames the
+next valid frame restarts from the initial distribution.
 
 Smoothing (the paper's future work) adds no latency: on a switch of the likeliest sub-model (or
 the first valid frame after missing ones) the offset ``offset_0 = y_{t-1} - target_t`` between
@@ -64,9 +60,7 @@ Follower (``follow_time`` > 0): the smoothed output then passes through a
 :class:`~finger_synth.learn.readout.CriticalFollower`, a critically damped second-order
 follower with velocity feed-forward. The output of a left-to-right chain read out by state
 means is a staircase (one step per frame the posterior moves on, a larger one at every
-switch); its jerk was 12 to 98 times the captured motion's. The follower bounds the jerk;
-with full feed-forward it adds no lag on a ramp, and about one frame at the corpora's
-switches.
+switch). The follower bounds the jerk; with full feed-forward it adds no lag on a ramp.
 
 Ridge read-out (``readout_blend`` > 0, a model trained with ``readout_ridge``): the output is
 then mixed with a ridge regression of the fingers on h_t fitted under simulated sensor noise,
