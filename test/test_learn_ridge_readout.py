@@ -124,7 +124,8 @@ def test_training_fits_the_read_out_under_sensor_noise_and_the_model_file_keeps_
     spec = HandFeatureSpec.from_dict(model.feature_spec)
     assert hhmm.readout_gain_.shape == (hhmm.n_finger_features_, spec.n_features)
     expected = ridge_readout.fit_ridge(
-        *ridge_readout.sensor_rows(takes, 'right', spec, seed=0, noise=SensorNoise()), 0.1)
+        *ridge_readout.sensor_rows(takes, ('right',), spec, seed=0, noise=SensorNoise())['right'],
+        0.1)
     np.testing.assert_allclose(hhmm.readout_gain_, expected[0])
     np.testing.assert_allclose(hhmm.readout_offset_, expected[1])
     # The read-out alone beats the mean pose on a training take (the fingers are a function

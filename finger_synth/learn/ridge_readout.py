@@ -48,16 +48,18 @@ _CONSTANT_STD = 1e-9
 RIDGE_FOLLOW_TIME = 5.0
 
 
-def sensor_rows(takes, side, spec, seed=0, noise=None):
+def sensor_rows(takes, sides, spec, seed=0, noise=None):
     """
     Hand features and fingers of the training takes as a simulated sensor delivers them.
+
+    Each take is recorded once for all ``sides`` (the same recording for both hands).
 
     Parameters
     ----------
     takes : list[finger_synth.learn.takes.Take]
         Training takes (at the training rate).
-    side : str
-        ``'left'`` or ``'right'``.
+    sides : sequence of str
+        ``'left'`` and/or ``'right'``.
     spec : HandFeatureSpec
         The model's final feature specification.
     seed : int
@@ -67,20 +69,22 @@ def sensor_rows(takes, side, spec, seed=0, noise=None):
 
     Returns
     -------
-    (features, fingers) : (N, H) hand features and (N, F) finger angles in radians, the
-        delivered frames of all takes with finite features.
+    dict side -> (features, fingers) : (N, H) hand features and (N, F) finger angles in
+        radians, the delivered frames of all takes with finite features of that hand.
 
     """
     noise = SensorNoise() if noise is None else noise
-    features, fingers = [], []
+    rows = {side: ([], []) for side in sides}
     for index, take in enumerate(takes):
         sensor = SimulatedSensor(noise, seed + index).apply(take.skeleton)
         delivered = np.searchsorted(np.asarray(take.skeleton.times), sensor.times)
-        hand = hand_features(sensor, side, spec)
-        finite = np.all(np.isfinite(hand), axis=1)
-        features.append(hand[finite])
-        fingers.append(take.fingers[side][delivered][finite])
-    return np.concatenate(features), np.concatenate(fingers)
+        for side, (features, fingers) in rows.items():
+            hand = hand_features(sensor, side, spec)
+            finite = np.all(np.isfinite(hand), axis=1)
+            features.append(hand[finite])
+            fingers.append(take.fingers[side][delivered][finite])
+    return {side: (np.concatenate(features), np.concatenate(fingers))
+            for side, (features, fingers) in rows.items()}
 
 
 def fit_ridge(features, fingers, ridge):
@@ -131,23 +135,24 @@ def fit_ridge(features, fingers, ridge):
     return gain, mean_f - gain @ mean_h
 
 
-def fit_ridge_readout(takes, side, spec, ridge, seed=0, noise=None):
+def fit_ridge_readout(takes, sides, spec, ridge, seed=0, noise=None):
     """
-    Fit one hand's ridge read-out on its training takes recorded by the simulated sensor.
+    Fit each hand's ridge read-out on the training takes recorded by the simulated sensor.
 
     Parameters
     ----------
-    takes, side, spec, seed, noise
+    takes, sides, spec, seed, noise
         As :func:`sensor_rows`.
     ridge : float
         As :func:`fit_ridge`.
 
     Returns
     -------
-    (gain, offset) : (F, H) and (F,), as :func:`fit_ridge`.
+    dict side -> (gain, offset) : (F, H) and (F,), as :func:`fit_ridge`.
 
     """
-    return fit_ridge(*sensor_rows(takes, side, spec, seed, noise), ridge)
+    return {side: fit_ridge(features, fingers, ridge) for side, (features, fingers)
+            in sensor_rows(takes, sides, spec, seed, noise).items()}
 
 
 class RidgeBlend:

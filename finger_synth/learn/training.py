@@ -232,9 +232,9 @@ def train_takes(takes, hands='both', params=None, progress=False, mapping=None,
             for side in sides:
                 models[side], summary['hands'][side] = hands_done[side].result()
     if params.readout_ridge is not None:
+        readouts = fit_ridge_readout(takes, sides, spec, params.readout_ridge, params.seed)
         for side in sides:
-            models[side].set_readout(*fit_ridge_readout(takes, side, spec,
-                                                        params.readout_ridge, params.seed))
+            models[side].set_readout(*readouts[side])
     summary['seconds'] = round(time.perf_counter() - started, 3)
     if mapping is None:
         mapping = takes[0].mapping.to_dict() if takes[0].mapping is not None else {}
