@@ -131,14 +131,12 @@ class HandPipeline:
         fingers = self.shaper.relaxed_pose
         if not failure:
             try:
-                estimate = (self.estimator.filter(features) if all_emissions is None else
-                            self.estimator.filter(features, all_emissions=all_emissions))
+                estimate = self.estimator.filter(features, all_emissions=all_emissions)
                 fingers = self._clip(np.asarray(estimate.fingers, dtype=float))
                 valid = bool(estimate.valid)
                 if not valid:
                     problem = 'missing joints' if not frame.complete else 'non-finite features'
             except NUMERICAL_ERRORS as error:
-                fingers = self.shaper.relaxed_pose
                 problem = f'{type(error).__name__}: {error}'
         pose, mode = self.shaper.update(fingers, valid, frame.stamp_ns * 1e-9)
         return HandResult(self.side, pose, mode, estimate), problem
