@@ -45,13 +45,14 @@ import tempfile
 import threading
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from finger_synth.evaluation.synthetic import waving_frames
 from finger_synth.nodes.parameters import resolve_package_uri
-from finger_synth.nodes.tf_cdr import read_tf
+from finger_synth.nodes.skeleton_messages import transform_msg
+from finger_synth.nodes.tf_cdr import ns_to_stamp, read_tf
 from finger_synth.sensor.tf_layout import skeleton_transforms
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
-from geometry_msgs.msg import TransformStamped
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -116,20 +117,13 @@ def stop_burners(burners) -> None:
 
 def _tf_messages(frames, stamp_ns, layout='frame'):
     """One TFMessage for all bodies (``layout`` 'frame') or one per body ('body')."""
-    sec, nanosec = divmod(stamp_ns, 10**9)
+    stamp = ns_to_stamp(stamp_ns, Time())
     out = []
     for frame in frames:
         if layout == 'body' or not out:
             msg = TFMessage()
             out.append(msg)
-        for parent, child, translation, rotation in skeleton_transforms(frame):
-            t = TransformStamped()
-            t.header.stamp.sec, t.header.stamp.nanosec = sec, nanosec
-            t.header.frame_id, t.child_frame_id = parent, child
-            tr, q = t.transform.translation, t.transform.rotation
-            tr.x, tr.y, tr.z = (float(v) for v in translation)
-            q.x, q.y, q.z, q.w = (float(v) for v in rotation)
-            msg.transforms.append(t)
+        msg.transforms.extend(transform_msg(*t, stamp) for t in skeleton_transforms(frame))
     return out
 
 
