@@ -46,6 +46,17 @@ def test_sensor_clock_keeps_spacing_and_reanchors_on_jumps():
     assert clock.anchors == 3
 
 
+def test_sensor_clock_anchor_settles_on_the_earliest_arrival():
+    # The first frame came 20 ms late: the next, on time, lowers the anchor to itself.
+    clock = SensorClock(max_offset=0.5, settle=1.0)
+    assert clock.stamp(0.0, 100.020) == 100.020
+    assert clock.stamp(0.1, 100.101) == pytest.approx(100.101)
+    assert clock.stamp(0.2, 100.250) == pytest.approx(100.201)  # late frame: spacing kept
+    # Past the settling window the anchor holds, even for an earlier arrival.
+    assert clock.stamp(1.2, 101.1005) == pytest.approx(101.201)
+    assert clock.anchors == 1
+
+
 def test_stamp_policy_follows_time_mode_and_the_sources_time_base():
     assert FrameStamper('sensor', 'sensor').stamp(10.0, 500.0) == 500.0  # first: anchored
     sensor = FrameStamper('sensor', 'sensor')

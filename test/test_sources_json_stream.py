@@ -104,6 +104,14 @@ def connections(address, count):
     return out
 
 
+def closed_by_server(sock):
+    """Whether the server closed ``sock``: end of stream, or a reset (it left bytes unread)."""
+    try:
+        return sock.recv(10) == b''
+    except ConnectionResetError:
+        return True
+
+
 def test_four_idle_connections_do_not_lock_out_a_sender():
     # Every slot held by a silent client: a new sender evicts the longest-idle one (logged).
     warnings = []
@@ -134,10 +142,10 @@ def test_slow_partial_lines_and_silent_clients_are_disconnected():
                     sock.sendall(b'{')
                 time.sleep(0.2)
             for sock in slow:
-                assert sock.recv(10) == b''  # closed: partial line too old
+                assert closed_by_server(sock)  # closed: partial line too old
             time.sleep(0.7)
             for sock in silent:
-                assert sock.recv(10) == b''  # closed: silent for idle_timeout
+                assert closed_by_server(sock)  # closed: silent for idle_timeout
             sender = socket.create_connection(source.address)
             sender.sendall(message(5.0).encode() + b'\n')
             assert [f.time for f in poll_frames(source, 1)] == [5.0]

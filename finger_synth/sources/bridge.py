@@ -195,16 +195,26 @@ class SensorClock:
     """
     Map a source's own clock onto ROS time, keeping its frame spacing.
 
+    The anchor is the offset ``now - sensor_time`` of the earliest-arriving frame of the first
+    ``settle`` seconds after it is set: a first frame that happened to arrive late (a busy
+    machine, a timer starting up) would otherwise stamp every later frame that much late.
+    Lowering the offset to a frame's own receipt keeps stamps increasing, since every earlier
+    stamp is at most its own receipt time.
+
     Parameters
     ----------
     max_offset
         Re-anchor when the mapped time is further than this from now, s.
+    settle
+        Seconds of sensor time after an anchor during which an earlier arrival lowers it.
 
     """
 
-    def __init__(self, max_offset: float = 0.5):
+    def __init__(self, max_offset: float = 0.5, settle: float = 1.0):
         self.max_offset = float(max_offset)
+        self.settle = float(settle)
         self.offset = None
+        self.anchored_at = None
         self.last = None
         self.anchors = 0
 
@@ -215,7 +225,10 @@ class SensorClock:
         if (self.offset is None or (self.last is not None and sensor_time < self.last)
                 or abs(sensor_time + self.offset - now) > self.max_offset):
             self.offset = now - sensor_time
+            self.anchored_at = sensor_time
             self.anchors += 1
+        elif sensor_time - self.anchored_at <= self.settle:
+            self.offset = min(self.offset, now - sensor_time)
         self.last = sensor_time
         return sensor_time + self.offset
 
