@@ -12,15 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The demo's parts without ROS: output alignment, stage errors, poses and the renderer."""
+"""The demo's parts without ROS: alignment, gesture votes, stage errors, poses, renderer."""
 
 import dataclasses
 from types import SimpleNamespace
 
+from finger_synth.corpus.generator import default_takes, generate_corpus
 from finger_synth.demo.animation import AnimationData, AnimationRenderer, render_animation
-from finger_synth.demo.held_out import align_outputs, HeldOutInput
+from finger_synth.demo.held_out import align_outputs, build_input, HeldOutInput
+from finger_synth.demo.results import _read_out
 from finger_synth.demo.poses import PoseBuilder
 from finger_synth.demo.stages import StageError, StageRunner
+from finger_synth.learn.takes import load_takes
+from finger_synth.learn.training import fitted_spec
+from finger_synth.learn.training_params import TrainingParams
 from finger_synth.motion.bvh import Motion
 from finger_synth.motion.finger_angles import finger_angles
 from finger_synth.motion.kinematics import forward_kinematics
@@ -142,3 +147,35 @@ def test_renderer_draws_changing_frames_and_writes_a_gif(posed, tmp_path):
     with Image.open(path) as gif:
         assert gif.n_frames == 6
     assert Image.open(tmp_path / 'f.png').size == (240, 135)
+
+
+def test_gesture_votes_are_scaled_by_hand_engagement_as_the_evaluation_scales_them(tmp_path):
+    generate_corpus(tmp_path / 'corpus', seed=3, progress=False, takes=default_takes(3, 0))
+    takes = load_takes([tmp_path / 'corpus'])
+    take = takes[0]
+    held_out = build_input(take, tmp_path / 'stream.jsonl', seed=5, lead_in_s=0.0)
+    classes = sorted({x for t in takes for x in t.labels if x})
+    decoy = 'large'
+
+    def hand(label):
+        return SimpleNamespace(estimate=SimpleNamespace(valid=label is not None, phase=0,
+                                                        label=label))
+
+    # The idle left hand votes the decoy on every frame, the right hand the truth on two of
+    # three: counted alike the left hand wins; scaled by engagement the working hand does.
+    offline = []
+    for j, frame in enumerate(held_out.frames):
+        k = held_out.frame_index[j]
+        if frame is None or k < 0:
+            offline.append(None)
+            continue
+        right = take.labels[k] or None if k % 3 else None
+        offline.append(SimpleNamespace(hands={'left': hand(decoy), 'right': hand(right)}))
+    rest = fitted_spec(takes[1:], TrainingParams())[0].rest_wrist
+    one_handed = {'attention', 'small', 'turn', 'wipe'}
+    weighted = _read_out(take, held_out, offline, len(take), classes, rest)[2]
+    plain = _read_out(take, held_out, offline, len(take), classes)[2]
+    checked = [(w, p) for w, p in zip(weighted, plain) if w[0] in one_handed]
+    assert checked
+    for (true, estimated, _, _), (_, plain_estimate, _, _) in checked:
+        assert estimated == true and plain_estimate == decoy

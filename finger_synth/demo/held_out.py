@@ -60,7 +60,9 @@ class HeldOutInput:
     ``stream_times`` (S,) seconds as read back from ``path``; ``frame_index`` (S,) the take's
     30 Hz frame of each line (-1 for the lead-in); ``frames`` (S,) the SensorFrame the bridge
     reads for each (None for a line without a body: an empty tick or a frame the sensor
-    dropped); ``n_frames`` the take's frames (after cropping).
+    dropped); ``n_frames`` the take's frames (after cropping). ``sensor`` is the take as the
+    simulated sensor delivered it (SensorSkeleton on the take's clock, dropped frames left
+    out), for what the evaluation computes from the delivered skeleton (hand engagement).
     """
 
     path: Path
@@ -69,6 +71,7 @@ class HeldOutInput:
     lead_in: int
     n_frames: int
     frames: list = dataclasses.field(repr=False)
+    sensor: object = dataclasses.field(default=None, repr=False)
 
     @property
     def duration_s(self):
@@ -146,7 +149,7 @@ def build_input(take, path, seed=0, noise=None, lead_in_s=LEAD_IN_S):
     frame_index = np.arange(len(read_back)) - lead_in
     frame_index[:lead_in] = -1
     return HeldOutInput(Path(path), stream_times, frame_index, lead_in, len(take),
-                        [frames[0] if frames else None for _, frames in read_back])
+                        [frames[0] if frames else None for _, frames in read_back], sensor)
 
 
 def latency_ms(receive_ns, stamp_ns):

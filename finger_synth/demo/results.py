@@ -17,7 +17,8 @@ What the demo measured: the graph's output put back on the take's frames, and it
 
 Scores use the evaluation layer's rules (:mod:`finger_synth.evaluation.scoring`): the
 estimation result is per labelled gesture (the class holding most per-frame votes of both
-hands' estimated gesture labels), the finger error is the per-frame RMS over the 40 finger
+hands' estimated gesture labels, each hand's vote scaled by its engagement as the evaluation
+scales it: :func:`finger_synth.evaluation.scoring.hand_engagement`), the finger error is the per-frame RMS over the 40 finger
 joints against the take's own angles, next to the mean-pose baseline of the training takes.
 Latency is the recorder's arrival time minus the JointState's stamp, which is the bridge's
 stamp of the input frame; the held-out stream is timed so that this stamp is the moment the
@@ -31,9 +32,11 @@ import dataclasses
 from finger_synth.demo.held_out import (align_outputs, latency_ms, offline_synthesis,
                                         TAKE_BODY)
 from finger_synth.evaluation.baselines import MeanPoseBaseline
+from finger_synth.evaluation.protocol import engagement_streams
 from finger_synth.evaluation.scoring import (decide_class, error_summary_deg,
                                              estimation_rate, gestures_from_frame_labels,
-                                             label_weights, per_frame_error_deg)
+                                             hand_engagement, label_weights,
+                                             per_frame_error_deg)
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.motion.sides import SIDES
 import numpy as np
@@ -156,7 +159,8 @@ def evaluate(take, held_out, records, offline, model, training_takes):
     baseline_rms, _ = error_summary_deg(per_frame_error_deg(baseline.predict(k_total)[0],
                                                             truth))
     classes = list(model.metadata.get('classes') or sorted({x for x in take.labels if x}))
-    phase, label, gestures = _read_out(take, held_out, offline, k_total, classes)
+    phase, label, gestures = _read_out(take, held_out, offline, k_total, classes,
+                                       model.feature_spec.get('rest_wrist'))
     rate_estimated = estimation_rate([g[0] for g in gestures], [g[1] for g in gestures])
     return DemoResult(
         take=take.name, n_frames=k_total, n_outputs=int(on_take.sum()), rate_hz=float(rate),
@@ -195,9 +199,13 @@ def _take_body_outputs(records, names):
     return positions, stamps, receive
 
 
-def _read_out(take, held_out, offline, k_total, classes):
+def _read_out(take, held_out, offline, k_total, classes, rest_wrist=None):
     """
     Return phase and gesture of every take frame, from the core on the same frames.
+
+    ``rest_wrist`` (dict side -> (3,), the model's training rest) scales each hand's votes by
+    its engagement, as the evaluation does; without it (or without ``held_out.sensor``) the
+    votes of both hands count alike.
 
     Returns
     -------
@@ -216,13 +224,35 @@ def _read_out(take, held_out, offline, k_total, classes):
                                       str(hand.estimate.label))
     phase = {s: _forward_fill([v[0] if v else None for v in per_frame[s]]) for s in SIDES}
     label = {s: _forward_fill([v[1] if v else None for v in per_frame[s]]) for s in SIDES}
+    take_gestures = gestures_from_frame_labels(take.name, take.labels[:k_total])
+    scale = _engagement(take, held_out, k_total, take_gestures, rest_wrist)
     gestures = []
-    for gesture in gestures_from_frame_labels(take.name, take.labels[:k_total]):
-        votes = [label[s][k] for s in SIDES for k in range(gesture.start, gesture.end)
-                 if per_frame[s][k] is not None]
-        estimated = decide_class(label_weights(votes, classes), classes)
+    for gesture in take_gestures:
+        weights = np.zeros(len(classes))
+        for side in SIDES:
+            frames = [k for k in range(gesture.start, gesture.end) if per_frame[side][k]]
+            if frames:
+                weights += (scale[side][frames, None]
+                            * label_weights([label[side][k] for k in frames], classes)).sum(0)
+        estimated = decide_class(weights[None, :], classes)
         gestures.append((gesture.label, estimated, gesture.start, gesture.end))
     return phase, label, gestures
+
+
+def _engagement(take, held_out, k_total, gestures, rest_wrist):
+    """Return dict side -> (k_total,) vote scale per take frame (ones without a rest)."""
+    if rest_wrist is None or held_out.sensor is None:
+        return {side: np.ones(k_total) for side in SIDES}
+    delivered = np.searchsorted(np.asarray(take.skeleton.times), held_out.sensor.times)
+    scale = {}
+    for side in SIDES:
+        distance, speed = engagement_streams(held_out.sensor, side, rest_wrist)
+        per_take = np.zeros(k_total)
+        inside = delivered < k_total
+        per_take[delivered[inside]] = hand_engagement(distance, speed, delivered,
+                                                      gestures)[inside]
+        scale[side] = per_take
+    return scale
 
 
 def summary_text(result, timings, total_s, out_dir):
