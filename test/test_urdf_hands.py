@@ -111,13 +111,15 @@ def test_limits_are_human_and_in_radians(robot):
         if joint.type != 'revolute':
             continue
         lower, upper = float(joint.limit.get('lower')), float(joint.limit.get('upper'))
-        assert -0.7 <= lower < 0.0 < upper <= 2.0, joint.name  # radians, not degrees
+        assert -1.0 <= lower < 0.0 < upper <= 2.4, joint.name  # radians, not degrees
         assert float(joint.limit.get('effort')) > 0 and float(joint.limit.get('velocity')) > 0
         assert np.isclose(np.linalg.norm(joint.axis), 1.0)
         if joint.name.endswith(('_pip', '_mcp_flex', '_dip')):
             assert upper >= 1.5, joint.name  # fingers curl to a fist
         if joint.name.endswith('_mcp_abd'):
-            assert upper <= 0.7, joint.name
+            assert upper <= 0.7 and lower <= -0.75, joint.name  # BEAT2: -45 degrees
+        if joint.name.endswith('_mcp_flex'):
+            assert upper >= 2.25 and lower <= -0.7, joint.name  # ZEGGS: 127 and -39 degrees
     limits = read_joint_limits(URDF)  # the synthesis node's own reader agrees
     assert len(limits) == 40
 

@@ -6,6 +6,12 @@
   and forward kinematics (test/test_urdf_hands.py). No colon-space or space-hash anywhere in
   this file, so that a launch file can pass it through its YAML-parsed param value.
 
+  Limits. They hold what real captures reach, since the synthesis node clips its output to
+  them - MCP flexion -0.8 to 2.3 (ZEGGS take 067 closes to 127 degrees, hyperextends to -39),
+  MCP abduction -0.8 to 0.5 (little finger -0.85 to 0.65; BEAT2 reaches -45 degrees), thumb
+  CMC flexion down to -0.9 (ZEGGS -45 degrees); each a little past the 0.5 to 99.5 percent
+  range of those takes' extracted angles.
+
   Attachment. robot_state_publisher publishes the finger joints and the fixed joints below
   lh_mount / rh_mount. The floating joints hands_root -> lh_mount / rh_mount are never
   published by robot_state_publisher (it skips floating joints); instead the kinect_bridge
@@ -49,7 +55,7 @@
     <child link="lh_thumb_cmc"/>
     <origin xyz="-0.028 0.022 0.012" rpy="0 0 0.785398"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.6000" upper="1.1000" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.9000" upper="1.1000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_thumb_cmc"/>
   <joint name="lh_thumb_cmc_abd" type="revolute">
@@ -105,7 +111,7 @@
     <child link="lh_index_knuckle"/>
     <origin xyz="-0.03 0.09 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.6000" upper="1.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="2.3000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_index_knuckle"/>
   <joint name="lh_index_mcp_abd" type="revolute">
@@ -113,7 +119,7 @@
     <child link="lh_index_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="0.5000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_index_proximal">
     <visual>
@@ -161,7 +167,7 @@
     <child link="lh_middle_knuckle"/>
     <origin xyz="-0.01 0.093 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.6000" upper="1.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="2.3000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_middle_knuckle"/>
   <joint name="lh_middle_mcp_abd" type="revolute">
@@ -169,7 +175,7 @@
     <child link="lh_middle_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="0.5000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_middle_proximal">
     <visual>
@@ -217,7 +223,7 @@
     <child link="lh_ring_knuckle"/>
     <origin xyz="0.011 0.088 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.6000" upper="1.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="2.3000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_ring_knuckle"/>
   <joint name="lh_ring_mcp_abd" type="revolute">
@@ -225,7 +231,7 @@
     <child link="lh_ring_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="0.5000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_ring_proximal">
     <visual>
@@ -273,7 +279,7 @@
     <child link="lh_little_knuckle"/>
     <origin xyz="0.031 0.08 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.6000" upper="1.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="2.3000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_little_knuckle"/>
   <joint name="lh_little_mcp_abd" type="revolute">
@@ -281,7 +287,7 @@
     <child link="lh_little_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.4500" upper="0.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8500" upper="0.6500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="lh_little_proximal">
     <visual>
@@ -348,7 +354,7 @@
     <child link="rh_thumb_cmc"/>
     <origin xyz="0.028 0.022 0.012" rpy="0 0 -0.785398"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.6000" upper="1.1000" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.9000" upper="1.1000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_thumb_cmc"/>
   <joint name="rh_thumb_cmc_abd" type="revolute">
@@ -404,7 +410,7 @@
     <child link="rh_index_knuckle"/>
     <origin xyz="0.03 0.09 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.6000" upper="1.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="2.3000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_index_knuckle"/>
   <joint name="rh_index_mcp_abd" type="revolute">
@@ -412,7 +418,7 @@
     <child link="rh_index_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="0.5000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_index_proximal">
     <visual>
@@ -460,7 +466,7 @@
     <child link="rh_middle_knuckle"/>
     <origin xyz="0.01 0.093 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.6000" upper="1.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="2.3000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_middle_knuckle"/>
   <joint name="rh_middle_mcp_abd" type="revolute">
@@ -468,7 +474,7 @@
     <child link="rh_middle_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="0.5000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_middle_proximal">
     <visual>
@@ -516,7 +522,7 @@
     <child link="rh_ring_knuckle"/>
     <origin xyz="-0.011 0.088 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.6000" upper="1.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="2.3000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_ring_knuckle"/>
   <joint name="rh_ring_mcp_abd" type="revolute">
@@ -524,7 +530,7 @@
     <child link="rh_ring_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.4500" upper="0.4500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="0.5000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_ring_proximal">
     <visual>
@@ -572,7 +578,7 @@
     <child link="rh_little_knuckle"/>
     <origin xyz="-0.031 0.08 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.6000" upper="1.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8000" upper="2.3000" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_little_knuckle"/>
   <joint name="rh_little_mcp_abd" type="revolute">
@@ -580,7 +586,7 @@
     <child link="rh_little_proximal"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.4500" upper="0.6500" effort="2.0" velocity="10.0"/>
+    <limit lower="-0.8500" upper="0.6500" effort="2.0" velocity="10.0"/>
   </joint>
   <link name="rh_little_proximal">
     <visual>
