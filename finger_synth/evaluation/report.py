@@ -26,7 +26,8 @@ PAPER_RATE = 0.74
 JOERG_RATE = 0.80
 
 
-def _methods(report):
+def method_rows(report):
+    """Return ``[(method name, figures dict), ...]`` of a REPORT.json dict, ours first."""
     rows = [(report.get('method', 'finger_synth'), report)]
     rows += list(report.get('baselines', {}).items())
     return rows
@@ -40,7 +41,7 @@ def format_rate_table(report):
     """Return the rate table: every method's rate, RMS and p95 degrees and jerk ratio."""
     header = ('method', 'rate', 'rmse_deg', 'p95_deg', 'jerk_ratio')
     lines = ['%-24s %9s %9s %9s %11s' % header]
-    for name, figures in _methods(report):
+    for name, figures in method_rows(report):
         rate = figures.get('estimation_rate')
         lines.append('%-24s %9s %9s %9s %11s' % (
             name, _number(rate * 100 if rate is not None else None, '%.1f %%'),
@@ -87,7 +88,7 @@ def format_motion_table(report):
             _number(figures.get('motion_ratio'), '%.3f'),
             _number(figures.get('lag_frames'), '%.1f')))
 
-    for name, figures in _methods(report):
+    for name, figures in method_rows(report):
         line(name, figures)
         rows = figures.get('per_take') or []
         sources = sorted({row.get('source', row['take']) for row in rows})

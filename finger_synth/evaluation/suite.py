@@ -37,7 +37,7 @@ import sys
 import time
 
 from finger_synth.corpus.generator import generate_corpus, style_takes
-from finger_synth.evaluation.report import _methods
+from finger_synth.evaluation.report import method_rows
 from matplotlib.figure import Figure
 import numpy as np
 
@@ -152,7 +152,7 @@ def plan(work_dir, corpora, real_mocap=None, real_blocks=4):
 
 def method_figures(report):
     """Return ``{method: {metric: value or None}}`` of one REPORT.json dict, ours first."""
-    return {name: {m: figures.get(m) for m in METRICS} for name, figures in _methods(report)}
+    return {name: {m: figures.get(m) for m in METRICS} for name, figures in method_rows(report)}
 
 
 def run_suite(entries, evaluate, work_dir, progress=True):
