@@ -216,20 +216,39 @@ def run_bench(segment_counts, large_segment_counts=(), frames_per_segment=20, n_
     """
     Measure every implementation at every size.
 
-    :param segment_counts: sizes K run by all three implementations (budget permitting).
-    :param large_segment_counts: sizes run by finger_synth only.
-    :param frames_per_segment: frame-states per sub-model.
-    :param n_hand: H hand features per frame.
-    :param n_finger: F finger angles.
-    :param n_frames: frames timed per size for finger_synth.
-    :param reference_frames: frames timed per size for each reference.
-    :param reference_seconds: time budget per reference per size, seconds.
-    :param hmmlearn_max_bytes: largest dense transition matrix hmmlearn may allocate.
-    :param seed: RNG seed of the synthetic model and stream.
-    :param estimator_kwargs: passed to FingerEstimator (default: its defaults).
-    :param progress: report each size on stderr.
-    :param streams: input streams to time finger_synth on, from :data:`STREAMS`.
-    :return: dict ``{'rows': [...], 'skipped': [...], 'settings': {...}}``.
+    Parameters
+    ----------
+    segment_counts
+        sizes K run by all three implementations (budget permitting).
+    large_segment_counts
+        sizes run by finger_synth only.
+    frames_per_segment
+        frame-states per sub-model.
+    n_hand
+        H hand features per frame.
+    n_finger
+        F finger angles.
+    n_frames
+        frames timed per size for finger_synth.
+    reference_frames
+        frames timed per size for each reference.
+    reference_seconds
+        time budget per reference per size, seconds.
+    hmmlearn_max_bytes
+        largest dense transition matrix hmmlearn may allocate.
+    seed
+        RNG seed of the synthetic model and stream.
+    estimator_kwargs
+        passed to FingerEstimator (default: its defaults).
+    progress
+        report each size on stderr.
+    streams
+        input streams to time finger_synth on, from :data:`STREAMS`.
+
+    Returns
+    -------
+    dict ``{'rows': [...], 'skipped': [...], 'settings': {...}}``.
+
     """
     unknown = sorted(set(streams) - set(STREAMS))
     if unknown or not streams:
@@ -366,7 +385,10 @@ def linear_fit(rows, implementation='finger_synth', stream='realistic'):
     """
     Fit median_ms = a + b * states over one implementation's rows on one stream (least squares).
 
-    :return: (a ms, b ms per state, worst relative residual) or None with < 3 rows.
+    Returns
+    -------
+    (a ms, b ms per state, worst relative residual) or None with < 3 rows.
+
     """
     points = [(r['states'], r['median_ms']) for r in rows
               if r['implementation'] == implementation and r.get('stream', 'realistic') == stream]

@@ -35,10 +35,17 @@ def plot_confusion(confusion, classes, path, title='Estimation rate'):
     """
     Write the confusion matrix as a PNG.
 
-    :param confusion: (C, C) rates 0..1, rows true class, columns estimated class.
-    :param classes: list (C,) of class names.
-    :param path: output PNG path.
-    :param title: figure title (the overall rate is a good one).
+    Parameters
+    ----------
+    confusion
+        (C, C) rates 0..1, rows true class, columns estimated class.
+    classes
+        list (C,) of class names.
+    path
+        output PNG path.
+    title
+        figure title (the overall rate is a good one).
+
     """
     confusion = np.asarray(confusion, dtype=float)
     size = 1.0 + 0.75 * len(classes)
@@ -65,11 +72,19 @@ def plot_error_over_time(times, errors, gestures, path, title=''):
     """
     Write per-frame finger error of several methods along one take as a PNG.
 
-    :param times: (T,) seconds.
-    :param errors: dict method name -> (T,) per-frame RMS error in degrees.
-    :param gestures: list of (label, start time s, end time s) to shade.
-    :param path: output PNG path.
-    :param title: figure title (e.g. the take's name).
+    Parameters
+    ----------
+    times
+        (T,) seconds.
+    errors
+        dict method name -> (T,) per-frame RMS error in degrees.
+    gestures
+        list of (label, start time s, end time s) to shade.
+    path
+        output PNG path.
+    title
+        figure title (e.g. the take's name).
+
     """
     figure = Figure(figsize=(10, 4.4), dpi=110)
     axes = figure.add_subplot()
@@ -95,13 +110,23 @@ def plot_gesture_angles(times, estimated, truth, joint_names, path, title='',
     """
     Write synthesized against ground-truth angles of a few joints over one gesture.
 
-    :param times: (T,) seconds.
-    :param estimated: (T, n_finger) radians, the synthesized angles.
-    :param truth: (T, n_finger) radians, the captured angles.
-    :param joint_names: list (n_finger,) of joint names (with or without an lh_/rh_ prefix).
-    :param path: output PNG path.
-    :param title: figure title (e.g. take, class and hand).
-    :param joints: which joints to show (unprefixed names; missing ones are left out).
+    Parameters
+    ----------
+    times
+        (T,) seconds.
+    estimated
+        (T, n_finger) radians, the synthesized angles.
+    truth
+        (T, n_finger) radians, the captured angles.
+    joint_names
+        list (n_finger,) of joint names (with or without an lh_/rh_ prefix).
+    path
+        output PNG path.
+    title
+        figure title (e.g. take, class and hand).
+    joints
+        which joints to show (unprefixed names; missing ones are left out).
+
     """
     bare = [name.split('_', 1)[1] if name[:3] in ('lh_', 'rh_') else name
             for name in joint_names]

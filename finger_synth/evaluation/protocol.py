@@ -162,15 +162,27 @@ def take_blocks(takes, k, guard_seconds=GUARD_SECONDS):
     would measure the offset between rigs rather than the method; the mean pose of the fold
     is then that performer's.
 
-    :param takes: list of Take (from :func:`finger_synth.learn.training.load_takes`).
-    :param k: blocks per take, at least 2.
-    :param guard_seconds: gap between training and test frames, seconds.
-    :return: (pieces, folds, sources): ``pieces`` the list of takes the folds index (blocks
-        ``name@b/k``, guarded neighbours ``name@b/k-`` or ``name@b/k+``), ``folds`` a list of
-        (train indices, [held-out block index]) in take then block order, ``sources`` a dict
-        block name -> the take it was cut from.
-    :raises ValueError: for ``k < 2`` or a take whose blocks would not be longer than two
-        guards (naming the take).
+    Parameters
+    ----------
+    takes
+        list of Take (from :func:`finger_synth.learn.training.load_takes`).
+    k
+        blocks per take, at least 2.
+    guard_seconds
+        gap between training and test frames, seconds.
+
+    Returns
+    -------
+    (pieces, folds, sources): ``pieces`` the list of takes the folds index (blocks ``name@b/k``,
+    guarded neighbours ``name@b/k-`` or ``name@b/k+``), ``folds`` a list of (train indices,
+    [held-out block index]) in take then block order, ``sources`` a dict block name -> the take it
+    was cut from.
+
+    Raises
+    ------
+    ValueError
+        for ``k < 2`` or a take whose blocks would not be longer than two guards (naming the take).
+
     """
     k = int(k)
     if k < 2:

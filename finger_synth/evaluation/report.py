@@ -130,11 +130,21 @@ def write_plots(report, takes, outputs, directory):
     """
     Write confusion.png, error_over_time.png and gesture_angles.png into ``directory``.
 
-    :param report: the evaluation report.
-    :param takes: the evaluated takes (for labels).
-    :param outputs: dict (take, side) -> {method: fingers (T', 20), '_truth', '_frames'}.
-    :param directory: output folder (created).
-    :return: list of written paths.
+    Parameters
+    ----------
+    report
+        the evaluation report.
+    takes
+        the evaluated takes (for labels).
+    outputs
+        dict (take, side) -> {method: fingers (T', 20), '_truth', '_frames'}.
+    directory
+        output folder (created).
+
+    Returns
+    -------
+    list of written paths.
+
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)

@@ -231,9 +231,17 @@ def worst_case(suite, kind=None):
     the lowest rate and correlation, the highest errors, the lag furthest from 0, the jerk
     and motion ratios furthest from 1 (by ratio, either way).
 
-    :param suite: the suite document of :func:`run_suite`.
-    :param kind: only entries of this kind ('synthetic', 'real'); None: all.
-    :return: ``{method: {metric: value or None}}``.
+    Parameters
+    ----------
+    suite
+        the suite document of :func:`run_suite`.
+    kind
+        only entries of this kind ('synthetic', 'real'); None: all.
+
+    Returns
+    -------
+    ``{method: {metric: value or None}}``.
+
     """
     out = {}
     for row in suite['entries']:
@@ -307,9 +315,17 @@ def plot_suite(suite, path):
     """
     Write bars of every method's estimation rate and finger RMSE per entry as a PNG.
 
-    :param suite: the suite document of :func:`run_suite`.
-    :param path: output PNG path.
-    :return: True if written (False when no entry has figures).
+    Parameters
+    ----------
+    suite
+        the suite document of :func:`run_suite`.
+    path
+        output PNG path.
+
+    Returns
+    -------
+    True if written (False when no entry has figures).
+
     """
     rows = [r for r in suite['entries'] if 'methods' in r]
     if not rows:
@@ -344,8 +360,13 @@ def write_suite(suite, out_dir):
     """
     Write SUITE.json, suite.txt and suite.png into ``out_dir``; return the paths written.
 
-    :param suite: the suite document of :func:`run_suite`.
-    :param out_dir: output folder (created).
+    Parameters
+    ----------
+    suite
+        the suite document of :func:`run_suite`.
+    out_dir
+        output folder (created).
+
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

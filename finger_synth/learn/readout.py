@@ -53,8 +53,15 @@ class CriticalFollower:
         """
         Advance one frame toward ``target`` and return the output.
 
-        :param target: (F,) this frame's target (radians).
-        :return: (F,) the follower's output; the first call returns ``target`` itself.
+        Parameters
+        ----------
+        target
+            (F,) this frame's target (radians).
+
+        Returns
+        -------
+        (F,) the follower's output; the first call returns ``target`` itself.
+
         """
         target = np.asarray(target, dtype=float)
         if self.position is None:
