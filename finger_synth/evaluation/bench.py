@@ -218,32 +218,22 @@ def run_bench(segment_counts, large_segment_counts=(), frames_per_segment=20, n_
 
     Parameters
     ----------
-    segment_counts
-        sizes K run by all three implementations (budget permitting).
-    large_segment_counts
-        sizes run by finger_synth only.
-    frames_per_segment
-        frame-states per sub-model.
-    n_hand
-        H hand features per frame.
-    n_finger
-        F finger angles.
+    segment_counts, large_segment_counts
+        sizes K run by all three implementations (budget permitting); by finger_synth only.
+    frames_per_segment, n_hand, n_finger
+        frame-states per sub-model; H hand features per frame; F finger angles.
     n_frames
         frames timed per size for finger_synth.
-    reference_frames
-        frames timed per size for each reference.
-    reference_seconds
-        time budget per reference per size, seconds.
+    reference_frames, reference_seconds
+        frames timed per size for each reference; time budget per reference per size, seconds.
     hmmlearn_max_bytes
         largest dense transition matrix hmmlearn may allocate.
     seed
         RNG seed of the synthetic model and stream.
     estimator_kwargs
         passed to FingerEstimator (default: its defaults).
-    progress
-        report each size on stderr.
-    streams
-        input streams to time finger_synth on, from :data:`STREAMS`.
+    progress, streams
+        report each size on stderr; input streams to time finger_synth on, from :data:`STREAMS`.
 
     Returns
     -------
