@@ -58,11 +58,9 @@ def gestures_from_frame_labels(take, frame_labels):
     """
     Return the gestures of a take as runs of equal non-empty per-frame labels.
 
-    :param take: name of the take, copied into each :class:`Gesture`.
-    :param frame_labels: sequence (T,) of str, ``''`` for frames outside any gesture.
-
-    :return: list of :class:`Gesture`, in time order.
-
+    ``take`` names the take (copied into each :class:`Gesture`); ``frame_labels`` is a sequence
+    (T,) of str, ``''`` for frames outside any gesture. Returns a list of :class:`Gesture`, in
+    time order.
     """
     gestures = []
     start = None
@@ -96,10 +94,9 @@ def decide_class(class_weights, classes):
     """
     Return the class holding most output weight summed over a gesture's frames, or ``''``.
 
-    :param class_weights: (n, C) output weight per frame and class (a row of zeros
-        abstains; rows need not sum to one).
-    :param classes: list (C,) of class names, the column order; ties go to the first.
-    :return: the winning class name, ``''`` when every frame abstains.
+    ``class_weights`` (n, C) is the output weight per frame and class (a row of zeros abstains;
+    rows need not sum to one); ``classes`` the list (C,) of class names, the column order; ties
+    go to the first. ``''`` is returned when every frame abstains.
     """
     class_weights = np.asarray(class_weights, dtype=float).reshape(-1, len(classes))
     totals = class_weights.sum(axis=0)
@@ -120,13 +117,12 @@ def hand_engagement(distance, speed, frame_index, gestures):
     """
     Return the vote scale (T,) of one hand: distance from rest times gesture mean speed.
 
-    :param distance: (T,) wrist distance from rest per delivered frame, arm lengths (NaN on
-        a frame with a lost arm joint: counts 0).
-    :param speed: (T,) wrist speed per delivered frame, arm lengths / s (NaN: 0).
-    :param frame_index: (T,) int, source frame number of each row.
-    :param gestures: list of :class:`Gesture` (source frame numbers, end exclusive).
-    :return: (T,) float >= 0; ``distance[t] * mean(speed over t's gesture)`` inside a
-        gesture, 0 on frames outside every gesture (they never vote).
+    ``distance`` (T,) is the wrist distance from rest per delivered frame, arm lengths (NaN on a
+    frame with a lost arm joint: counts 0); ``speed`` (T,) the wrist speed per delivered frame,
+    arm lengths / s (NaN: 0); ``frame_index`` (T,) int the source frame number of each row;
+    ``gestures`` a list of :class:`Gesture` (source frame numbers, end exclusive). The scale is
+    float >= 0: ``distance[t] * mean(speed over t's gesture)`` inside a gesture, 0 on frames
+    outside every gesture (they never vote).
     """
     distance = np.nan_to_num(np.asarray(distance, dtype=float), nan=0.0)
     speed = np.nan_to_num(np.asarray(speed, dtype=float), nan=0.0)
@@ -147,13 +143,20 @@ def confusion_matrix(true_labels, estimated_labels, classes):
     """
     Return the row-normalised confusion matrix and the unassigned share per true class.
 
-    :param true_labels: sequence (G,) of true class names, one per gesture.
-    :param estimated_labels: sequence (G,) of estimated class names, ``''`` when unassigned.
-    :param classes: list (C,) of class names, the row and column order.
+    Parameters
+    ----------
+    true_labels
+        sequence (G,) of true class names, one per gesture.
+    estimated_labels
+        sequence (G,) of estimated class names, ``''`` when unassigned.
+    classes
+        list (C,) of class names, the row and column order.
 
-    :return: (rates (C, C) rows true class, columns estimated class, each row the share of that
-        class's gestures; unassigned (C,) share of each class's gestures left unassigned;
-        counts (C,) gestures per true class). Rows of a class with no gesture are zero.
+    Returns
+    -------
+    (rates (C, C) rows true class, columns estimated class, each row the share of that class's
+    gestures; unassigned (C,) share of each class's gestures left unassigned; counts (C,) gestures
+    per true class). Rows of a class with no gesture are zero.
 
     """
     if len(true_labels) != len(estimated_labels):
@@ -187,13 +190,10 @@ def estimation_rate(true_labels, estimated_labels):
 
 def per_frame_error_deg(estimated, truth):
     """
-    Return the per-frame RMS finger angle error in degrees.
+    Return the per-frame RMS finger angle error (T,) in degrees.
 
-    :param estimated: (T, n_finger) radians.
-    :param truth: (T, n_finger) radians.
-
-    :return: (T,) degrees; NaN on frames where either side has a non-finite angle.
-
+    ``estimated`` and ``truth`` are (T, n_finger) radians; the error is NaN on frames where
+    either side has a non-finite angle.
     """
     estimated = np.asarray(estimated, dtype=float)
     truth = np.asarray(truth, dtype=float)
@@ -220,14 +220,9 @@ def squared_jerk_sum(angles, frame_index, dt):
 
     Jerk is the third finite difference divided by ``dt ** 3``, taken only over four
     consecutive frames (``frame_index`` steps of one), so a dropped frame never reads as
-    a jump.
-
-    :param angles: (T, n_finger) radians.
-    :param frame_index: (T,) int, the source frame number of each row (gaps allowed).
-    :param dt: frame period in seconds.
-
-    :return: (float rad^2/s^6 summed over joints and samples, int number of samples).
-
+    a jump. ``angles`` (T, n_finger) radians, ``frame_index`` (T,) int the source frame number
+    of each row (gaps allowed), ``dt`` the frame period in seconds. Returns (float rad^2/s^6
+    summed over joints and samples, int number of samples).
     """
     angles = np.asarray(angles, dtype=float)
     frame_index = np.asarray(frame_index)
@@ -245,12 +240,8 @@ def jerk_ratio(estimated, truth, frame_index, dt):
     Return mean squared jerk of ``estimated`` over that of ``truth`` on the same frames.
 
     1 means as smooth as the captured motion; above 1 jittery, below 1 over-smoothed.
-
-    :param estimated: (T, n_finger) radians.
-    :param truth: (T, n_finger) radians, same frames.
-    :param frame_index: (T,) int source frame numbers.
-    :param dt: frame period in seconds.
-
+    ``estimated`` and ``truth`` are (T, n_finger) radians on the same frames, ``frame_index``
+    (T,) int the source frame numbers, ``dt`` the frame period in seconds.
     """
     estimated_sum, _ = squared_jerk_sum(estimated, frame_index, dt)
     truth_sum, _ = squared_jerk_sum(truth, frame_index, dt)
@@ -279,12 +270,10 @@ def best_lag(estimated, truth, max_lag=MAX_LAG_FRAMES):
     """
     Return the lag (frames) at which one output joint best correlates with the truth.
 
-    :param estimated: (T,) the output angle, radians.
-    :param truth: (T,) the captured angle on the same frames, radians.
-    :param max_lag: lags searched, ``-max_lag .. max_lag`` frames.
-    :return: int, positive when the output follows the truth late (output at t + lag best
-        matches truth at t); None when either series is constant.
-
+    ``estimated`` (T,) is the output angle, ``truth`` (T,) the captured angle on the same frames,
+    radians; lags ``-max_lag .. max_lag`` frames are searched. The int is positive when the
+    output follows the truth late (output at t + lag best matches truth at t); None when either
+    series is constant.
     """
     estimated = np.asarray(estimated, dtype=float) - np.mean(estimated)
     truth = np.asarray(truth, dtype=float) - np.mean(truth)
@@ -309,17 +298,15 @@ def motion_figures(estimated, truth, min_std=MOVING_STD_RAD, max_lag=MAX_LAG_FRA
     """
     Return how the output moves with the truth on one held-out stretch.
 
-    :param estimated: (T, n_finger) radians, the output.
-    :param truth: (T, n_finger) radians, the captured fingers on the same frames.
-    :param min_std: a joint moves when the truth's standard deviation exceeds this (radians).
-    :param max_lag: lags searched for the cross-correlation, frames either side.
-    :return: dict ``finger_corr`` (mean Pearson correlation over the moving joints; a
-        constant output joint counts 0), ``motion_ratio`` (mean over the moving joints of the
-        output's standard deviation over the truth's), ``lag_frames`` (median over the moving
-        joints whose output moves of the best cross-correlation lag, :func:`best_lag`),
-        ``moving_joints``; the figures are None when no joint moves (or, for the lag, none of
-        the output joints moves either). Rows with a non-finite angle are left out.
-
+    ``estimated`` (T, n_finger) radians is the output, ``truth`` (T, n_finger) radians the
+    captured fingers on the same frames; a joint moves when the truth's standard deviation
+    exceeds ``min_std`` (radians); ``max_lag`` is the lags searched for the cross-correlation,
+    frames either side. Returns a dict ``finger_corr`` (mean Pearson correlation over the moving
+    joints; a constant output joint counts 0), ``motion_ratio`` (mean over the moving joints of
+    the output's standard deviation over the truth's), ``lag_frames`` (median over the moving
+    joints whose output moves of the best cross-correlation lag, :func:`best_lag`),
+    ``moving_joints``; the figures are None when no joint moves (or, for the lag, none of the
+    output joints moves either). Rows with a non-finite angle are left out.
     """
     estimated, truth = _finite_rows(np.asarray(estimated, float), np.asarray(truth, float))
     result = {'finger_corr': None, 'motion_ratio': None, 'lag_frames': None,
@@ -360,13 +347,11 @@ def motion_summary(rows):
     """
     Combine per-take rows into the report's motion figures.
 
-    :param rows: per-take dicts with ``frames``, ``finger_rmse_deg``, and optionally
-        ``reference_rmse_deg``, ``finger_corr``, ``motion_ratio``, ``lag_frames``.
-    :return: dict ``finger_rmse_ratio`` (pooled RMS error over the pooled RMS error of the
-        reference, the mean pose of each take's own fold), ``finger_corr`` and
-        ``motion_ratio`` (frame-weighted means over the takes), ``lag_frames`` (median over
-        the takes); None where no take has the figure.
-
+    ``rows`` are per-take dicts with ``frames``, ``finger_rmse_deg``, and optionally
+    ``reference_rmse_deg``, ``finger_corr``, ``motion_ratio``, ``lag_frames``. Returns a dict
+    ``finger_rmse_ratio`` (pooled RMS error over the pooled RMS error of the reference, the mean
+    pose of each take's own fold), ``finger_corr`` and ``motion_ratio`` (frame-weighted means
+    over the takes), ``lag_frames`` (median over the takes); None where no take has the figure.
     """
     paired = [row for row in rows if row.get('reference_rmse_deg') is not None
               and row.get('finger_rmse_deg') is not None]
@@ -401,20 +386,31 @@ class MethodScore:
         """
         Score one held-out take.
 
-        :param take: name of the take.
-        :param estimated: (T, n_finger) radians, the method's output per received frame.
-        :param truth: (T, n_finger) radians, ground truth on the same frames.
-        :param frame_index: (T,) int, source frame number of each row.
-        :param class_weights: (T, C) output weight per row and class (zeros abstain).
-        :param gestures: list of :class:`Gesture` of this take (frame numbers of the source).
-        :param reference: optional (T, n_finger) radians, the reference output on the same
-            frames (the mean pose of the fold) for ``finger_rmse_ratio``.
-        :param source: optional name of the take this held-out stretch was cut from (a
-            block of ``blocks:K``); default ``take``.
+        Parameters
+        ----------
+        take
+            name of the take.
+        estimated
+            (T, n_finger) radians, the method's output per received frame.
+        truth
+            (T, n_finger) radians, ground truth on the same frames.
+        frame_index
+            (T,) int, source frame number of each row.
+        class_weights
+            (T, C) output weight per row and class (zeros abstain).
+        gestures
+            list of :class:`Gesture` of this take (frame numbers of the source).
+        reference
+            optional (T, n_finger) radians, the reference output on the same frames (the mean pose
+            of the fold) for ``finger_rmse_ratio``.
+        source
+            optional name of the take this held-out stretch was cut from (a block of ``blocks:K``);
+            default ``take``.
 
-        :return: dict, the take's row for the report (also the motion figures of
-            :func:`motion_figures` and, with ``reference``, ``reference_rmse_deg`` and
-            ``finger_rmse_ratio``).
+        Returns
+        -------
+        dict, the take's row for the report (also the motion figures of :func:`motion_figures` and,
+        with ``reference``, ``reference_rmse_deg`` and ``finger_rmse_ratio``).
 
         """
         frame_index = np.asarray(frame_index)
