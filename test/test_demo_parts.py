@@ -20,8 +20,8 @@ from types import SimpleNamespace
 from finger_synth.corpus.generator import default_takes, generate_corpus
 from finger_synth.demo.animation import AnimationData, AnimationRenderer, render_animation
 from finger_synth.demo.held_out import align_outputs, build_input, HeldOutInput
-from finger_synth.demo.results import _read_out
 from finger_synth.demo.poses import PoseBuilder
+from finger_synth.demo.results import _read_out
 from finger_synth.demo.stages import StageError, StageRunner
 from finger_synth.learn.takes import load_takes
 from finger_synth.learn.training import fitted_spec

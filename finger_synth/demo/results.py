@@ -18,8 +18,9 @@ What the demo measured: the graph's output put back on the take's frames, and it
 Scores use the evaluation layer's rules (:mod:`finger_synth.evaluation.scoring`): the
 estimation result is per labelled gesture (the class holding most per-frame votes of both
 hands' estimated gesture labels, each hand's vote scaled by its engagement as the evaluation
-scales it: :func:`finger_synth.evaluation.scoring.hand_engagement`), the finger error is the per-frame RMS over the 40 finger
-joints against the take's own angles, next to the mean-pose baseline of the training takes.
+scales it: :func:`finger_synth.evaluation.scoring.hand_engagement`), the finger error is the
+per-frame RMS over the 40 finger joints against the take's own angles, next to the mean-pose
+baseline of the training takes.
 Latency is the recorder's arrival time minus the JointState's stamp, which is the bridge's
 stamp of the input frame; the held-out stream is timed so that this stamp is the moment the
 bridge publishes the frame, to within its timer jitter (see
