@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
-from finger_synth.nodes.tf_cdr import parse_tf_message  # noqa: E402, I100
+from finger_synth.synthesis.tf_wire import parse_tf_message  # noqa: E402, I100
 from geometry_msgs.msg import TransformStamped  # noqa: E402, I100
 from rclpy.serialization import serialize_message  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402

@@ -24,8 +24,8 @@ cost more than the rest of publishing.
 import struct
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from finger_synth.nodes.tf_cdr import CDR_LE
 from finger_synth.synthesis.status import status_fields, status_name
+from finger_synth.synthesis.tf_wire import CDR_LE
 import numpy as np
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState

@@ -13,93 +13,18 @@
 # limitations under the License.
 
 """
-Read a serialised tf2_msgs/TFMessage straight into StampedTransforms.
+The node's side of TF messages: read raw ``/tf`` bytes, with rclpy as the fallback; stamps.
 
-rclpy's generic deserialisation builds a Python object per field (about a millisecond for the
-25 transforms of one body on this machine), as much as a hand's estimator step. The node
-therefore subscribes to ``/tf`` raw and reads the bytes here: plain little-endian CDR
-(encapsulation 0x0001, what rmw_fastrtps and rmw_cyclonedds put on the wire for ROS types),
-alignment relative to the end of the 4-byte encapsulation header. Anything else (another
-encapsulation, a truncated or inconsistent buffer) raises ValueError so that the caller can
-fall back to rclpy's own deserialisation (:func:`read_tf` does both).
-
-Layout, per upstream ``geometry_msgs/TransformStamped[] transforms``: uint32 count; then per
-transform int32 sec, uint32 nanosec, string frame_id, string child_frame_id (uint32 length
-including the NUL, bytes, NUL), then 7 float64 (translation x y z, rotation x y z w) aligned
-to 8.
+:func:`read_tf` reads a serialised TFMessage with :mod:`finger_synth.synthesis.tf_wire` (the
+fast CDR reader) and falls back to rclpy's deserialisation for anything that reader refuses
+(another encapsulation, a damaged buffer: then rclpy's own error is what the caller sees).
 """
 
-import struct
-
 from finger_synth.synthesis.gathering import StampedTransform
+from finger_synth.synthesis.tf_wire import parse_tf_batch
 import numpy as np
 from rclpy.serialization import deserialize_message
 from tf2_msgs.msg import TFMessage
-
-CDR_LE = b'\x00\x01'
-_HEADER = 4
-# Smallest transform on the wire: stamp 8, two empty strings 5 + 3 padding + 5, 56 of doubles.
-_MIN_TRANSFORM = 72
-_UINT32 = struct.Struct('<I')
-_STAMP = struct.Struct('<iI')
-_DOUBLES = struct.Struct('<7d')
-
-
-# Frame names repeat in every message: decoded once (a bounded table, so that a stream of
-# made-up names cannot grow it without end).
-_NAMES: dict = {}
-_MAX_NAMES = 4096
-
-
-def _string(data: bytes, offset: int) -> tuple[str, int]:
-    offset += -(offset - _HEADER) % 4
-    (length,) = _UINT32.unpack_from(data, offset)
-    offset += 4
-    end = offset + length
-    if length < 1 or end > len(data) or data[end - 1] != 0:
-        raise ValueError(f'TFMessage: bad string of length {length} at byte {offset - 4}')
-    raw = data[offset:end - 1]
-    name = _NAMES.get(raw)
-    if name is None:
-        name = raw.decode('utf-8')
-        if len(_NAMES) < _MAX_NAMES:
-            _NAMES[raw] = name
-    return name, end
-
-
-def parse_tf_message(data: bytes) -> list:
-    """
-    Return the transforms of one serialised TFMessage as StampedTransform (stamps in ns).
-
-    Raises ValueError for anything that is not a little-endian CDR TFMessage.
-    """
-    data = bytes(data)
-    if len(data) < _HEADER + 4 or data[:2] != CDR_LE:
-        raise ValueError('TFMessage: not little-endian plain CDR')
-    try:
-        (count,) = _UINT32.unpack_from(data, _HEADER)
-        if count > (len(data) - _HEADER - 4) // _MIN_TRANSFORM:
-            raise ValueError(f'TFMessage: {count} transforms cannot fit in {len(data)} bytes')
-        offset = _HEADER + 4
-        heads = []
-        values = []
-        for _ in range(count):
-            offset += -(offset - _HEADER) % 4
-            sec, nanosec = _STAMP.unpack_from(data, offset)
-            parent, offset = _string(data, offset + 8)
-            child, offset = _string(data, offset)
-            offset += -(offset - _HEADER) % 8
-            values.extend(_DOUBLES.unpack_from(data, offset))
-            offset += 56
-            heads.append((sec * 1_000_000_000 + nanosec, parent, child))
-    except struct.error as error:
-        raise ValueError(f'TFMessage: truncated ({error})') from None
-    except UnicodeDecodeError as error:
-        raise ValueError(f'TFMessage: frame name is not UTF-8 ({error})') from None
-    # One array for the message; each transform holds views of its row.
-    rows = np.array(values, dtype=float).reshape(count, 7)
-    return [StampedTransform(stamp, parent, child, row[:3], row[3:])
-            for (stamp, parent, child), row in zip(heads, rows)]
 
 
 def stamp_to_ns(stamp) -> int:
@@ -125,9 +50,9 @@ def transforms_from_message(msg: TFMessage) -> list:
     return out
 
 
-def read_tf(data: bytes) -> list:
-    """Return the StampedTransforms of a serialised TFMessage (fast path, then rclpy's)."""
+def read_tf(data: bytes):
+    """Return the transforms of a serialised TFMessage: a TransformBatch, else rclpy's list."""
     try:
-        return parse_tf_message(data)
+        return parse_tf_batch(data)
     except ValueError:
         return transforms_from_message(deserialize_message(data, TFMessage))

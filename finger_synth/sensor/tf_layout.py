@@ -185,10 +185,6 @@ def frame_from_transforms(transforms: Iterable[Sequence], body_id: int,
     joints NaN orientations.
 
     """
-    n = len(JOINTS)
-    positions = np.full((n, 3), np.nan)
-    orientations = np.full((n, 4), np.nan)
-    states = np.full(n, TrackingState.NOT_TRACKED, dtype=np.int8)
     # joint index -> (translation, rotation); a joint given twice keeps its last transform
     found = {}
     for parent, child, translation, rotation in transforms:
@@ -198,14 +194,51 @@ def frame_from_transforms(transforms: Iterable[Sequence], body_id: int,
         if parsed is None or parsed[1] != int(body_id):
             continue
         found[parsed[0]] = (translation, rotation)
-    if found:
-        joints = sorted(found)
-        idx = np.array(joints)
-        # One array per kind, not per joint: the per-joint numpy calls were most of the cost.
-        positions[idx] = _ros_to_camera_positions(_stacked([found[j][0] for j in joints], 3))
-        if with_orientations:
-            orientations[idx] = _ros_to_camera_rotations(
-                _stacked([found[j][1] for j in joints], 4))
+    joints = sorted(found)
+    # One array per kind, not per joint: the per-joint numpy calls were most of the cost.
+    translations = _stacked([found[j][0] for j in joints], 3) if joints else None
+    rotations = (_stacked([found[j][1] for j in joints], 4) if joints and with_orientations
+                 else None)
+    return frame_from_joint_arrays(np.array(joints, dtype=int), translations, body_id, time,
+                                   rotations, tracking)
+
+
+def frame_from_joint_arrays(joint_index: np.ndarray, translations: np.ndarray | None,
+                            body_id: int, time: float = float('nan'),
+                            rotations: np.ndarray | None = None,
+                            tracking: np.ndarray | None = None) -> SensorFrame:
+    """
+    Build one body's SensorFrame from its joints' transforms as arrays (bridge TF layout).
+
+    Parameters
+    ----------
+    joint_index
+        (k,) distinct joint indices (order of :data:`JOINTS`) of the joints present.
+    translations
+        (k, 3) their translations under the sensor frame, metres (ROS axes); None when k = 0.
+    body_id
+        SensorFrame.body_id.
+    time
+        SensorFrame.time (s).
+    rotations
+        optional (k, 4) xyzw quaternions (ROS axes); None leaves every orientation NaN.
+    tracking
+        optional (25,) states, as in :func:`frame_from_transforms`.
+
+    Returns
+    -------
+    SensorFrame in Kinect camera space, as :func:`frame_from_transforms` builds it.
+
+    """
+    n = len(JOINTS)
+    positions = np.full((n, 3), np.nan)
+    orientations = np.full((n, 4), np.nan)
+    states = np.full(n, TrackingState.NOT_TRACKED, dtype=np.int8)
+    idx = np.asarray(joint_index, dtype=int)
+    if idx.size:
+        positions[idx] = _ros_to_camera_positions(translations)
+        if rotations is not None:
+            orientations[idx] = _ros_to_camera_rotations(rotations)
         states[idx] = TrackingState.TRACKED
         if tracking is not None:
             given = np.asarray(tracking, dtype=np.int8).reshape(n)

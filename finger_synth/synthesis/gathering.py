@@ -28,18 +28,28 @@ body is flushed (the caller flushes it once no joint of it has come for ``incomp
 Joints of a stamp already handed on complete that add to it (the joints the features do not
 need, sent after the needed ones) are absorbed silently; a joint that arrives twice for one
 stamp is passed on, so the caller sees the duplicate.
+
+A message read as a :class:`TransformBatch` (arrays, and a :class:`TransformLayout` shared by
+every message with the same frame names, as :mod:`finger_synth.synthesis.tf_wire` reads it) takes
+a shortcut when each of its bodies arrives whole, at one stamp and with nothing waiting: which
+rows belong to which body and joint is worked out once per layout, and each body's frame is
+cut out of the message's arrays. Anything else goes the transform-by-transform way; both give
+the same frames.
 """
 
+from collections import OrderedDict
 import dataclasses
 import functools
 from typing import Iterable, NamedTuple
 
 from finger_synth.sensor.kinect import SensorFrame, SNAKE_NAMES
-from finger_synth.sensor.tf_layout import frame_from_transforms
+from finger_synth.sensor.tf_layout import frame_from_joint_arrays, frame_from_transforms
 
 import numpy as np
 
 _SNAKE_SET = frozenset(SNAKE_NAMES)
+_SNAKE_INDEX = {name: j for j, name in enumerate(SNAKE_NAMES)}
+_MAX_PLANS = 16  # layouts remembered per assembler (a publisher has one or a few)
 
 
 class StampedTransform(NamedTuple):
@@ -55,6 +65,68 @@ class StampedTransform(NamedTuple):
     child: str
     translation: np.ndarray
     rotation: np.ndarray
+
+
+class TransformLayout:
+    """
+    The frame names of a TF message, in order: what messages of one publisher share.
+
+    ``parents`` and ``children`` are tuples of str (one per transform). Compared by identity:
+    a reader hands out the same layout object for every message with these names.
+    """
+
+    __slots__ = ('parents', 'children', '__weakref__')
+
+    def __init__(self, parents: tuple, children: tuple):
+        self.parents = tuple(parents)
+        self.children = tuple(children)
+
+
+class TransformBatch:
+    """
+    The transforms of one TF message as arrays; also a sequence of StampedTransform.
+
+    ``stamps_ns`` (n,) int64 header stamps, ns; ``values`` (n, 7) float translation (m) and
+    xyzw rotation per transform; ``layout`` the :class:`TransformLayout` of their names.
+    """
+
+    __slots__ = ('stamps_ns', 'values', 'layout')
+
+    def __init__(self, stamps_ns: np.ndarray, values: np.ndarray, layout: TransformLayout):
+        self.stamps_ns = stamps_ns
+        self.values = values
+        self.layout = layout
+
+    def __len__(self) -> int:
+        return len(self.layout.children)
+
+    def __iter__(self):
+        for i in range(len(self)):
+            yield self[i]
+
+    def __getitem__(self, i: int) -> StampedTransform:
+        if not -len(self) <= i < len(self):
+            raise IndexError(i)
+        row = self.values[i]
+        return StampedTransform(int(self.stamps_ns[i]), self.layout.parents[i],
+                                self.layout.children[i], row[:3], row[3:])
+
+
+class _BodyRows(NamedTuple):
+    """Where one body sits in a layout: its rows, their joints (ascending), joint names."""
+
+    body_id: int
+    rows: np.ndarray
+    joint_index: np.ndarray
+    joints: frozenset
+    complete: bool
+
+
+class _LayoutPlan(NamedTuple):
+    """One layout read under one assembler's settings (None bodies: take the long way)."""
+
+    bodies: tuple | None
+    foreign: dict
 
 
 @dataclasses.dataclass
@@ -127,6 +199,8 @@ class FrameAssembler:
         self._completed: dict[int, tuple[int, set]] = {}
         # body id -> arrival (caller's clock, ns) of the last joint of its waiting frame
         self._last_joint_ns: dict[int, int] = {}
+        # TransformLayout -> _LayoutPlan, the most recent few
+        self._plans: OrderedDict = OrderedDict()
 
     def add(self, transforms: Iterable[StampedTransform],
             receive_ns: int = 0) -> list[AssembledFrame]:
@@ -137,6 +211,10 @@ class FrameAssembler:
         :meth:`quiet_bodies`). Frames come out in arrival order of their stamps per body;
         ordering checks (out of order, restarts) belong to the caller.
         """
+        if isinstance(transforms, TransformBatch):
+            ready = self._add_whole_bodies(transforms)
+            if ready is not None:
+                return ready
         groups: dict[tuple[int, int], dict[str, StampedTransform]] = {}
         for transform in transforms:
             parsed = parse_body_frame(transform.child, self.prefix)
@@ -174,6 +252,69 @@ class FrameAssembler:
             else:
                 self._last_joint_ns[body_id] = int(receive_ns)
         return ready
+
+    def _add_whole_bodies(self, batch: TransformBatch) -> list[AssembledFrame] | None:
+        """Frames of a batch whose every body came whole; None when one did not."""
+        plan = self._plan(batch.layout)
+        if plan.bodies is None:
+            return None
+        stamps = []
+        for body in plan.bodies:
+            body_stamps = batch.stamps_ns[body.rows]
+            stamp_ns = int(body_stamps[0])
+            completed = self._completed.get(body.body_id)
+            if (not body.complete or body.body_id in self._pending
+                    or (completed is not None and completed[0] == stamp_ns)
+                    or np.any(body_stamps != stamp_ns)):
+                return None
+            stamps.append(stamp_ns)
+        for parent, count in plan.foreign.items():
+            self.foreign_parents[parent] = self.foreign_parents.get(parent, 0) + count
+        ready = []
+        for body, stamp_ns in zip(plan.bodies, stamps):
+            # Contiguous, as the long way stacks them: the same product, the same bits.
+            translations = np.ascontiguousarray(batch.values[body.rows, :3])
+            frame = frame_from_joint_arrays(body.joint_index, translations, body.body_id,
+                                            stamp_ns * 1e-9)
+            ready.append(AssembledFrame(body_id=body.body_id, stamp_ns=stamp_ns, frame=frame,
+                                        complete=True, joints=body.joints))
+            self._last_joint_ns.pop(body.body_id, None)
+            self._completed[body.body_id] = (stamp_ns, set(body.joints))
+        return ready
+
+    def _plan(self, layout: TransformLayout) -> _LayoutPlan:
+        plan = self._plans.get(layout)
+        if plan is not None:
+            self._plans.move_to_end(layout)
+            return plan
+        rows: dict[int, list] = {}
+        foreign: dict[str, int] = {}
+        duplicate = False
+        for row, (parent, child) in enumerate(zip(layout.parents, layout.children)):
+            parsed = parse_body_frame(child, self.prefix)
+            if parsed is None or (self.body_ids and parsed[1] not in self.body_ids):
+                continue
+            if parent != self.sensor_frame:
+                foreign[parent] = foreign.get(parent, 0) + 1
+                continue
+            joints = rows.setdefault(parsed[1], {})
+            duplicate |= parsed[0] in joints
+            joints[parsed[0]] = row
+        bodies = None
+        if not duplicate:
+            bodies = []
+            for body_id, joints in rows.items():
+                names = sorted(joints, key=_SNAKE_INDEX.__getitem__)
+                bodies.append(_BodyRows(
+                    body_id, np.array([joints[n] for n in names], dtype=int),
+                    np.array([_SNAKE_INDEX[n] for n in names], dtype=int), frozenset(names),
+                    self.required_joints <= joints.keys()))
+            bodies = tuple(bodies)
+        plan = _LayoutPlan(bodies, foreign)
+        self._plans[layout] = plan
+        if len(self._plans) > _MAX_PLANS:
+            self._plans.popitem(last=False)
+        return plan
 
     def quiet_bodies(self, now_ns: int, wait_ns: int) -> list[tuple[int, int]]:
         """
