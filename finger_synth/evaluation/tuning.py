@@ -225,25 +225,26 @@ def _merge(into, score):
 
 
 # What the default tuner searches (kept small: every training setting costs one model per
-# inner fold, every runtime setting one pass over the inner held-out takes). The candidates
-# were picked on a development corpus of another seed (7), never on an evaluated one: the
-# training defaults (a heavy wrist trajectory in the clustering vectors, relative variance
-# floor 1), or the same with half the floor.
+# inner fold, every runtime setting one pass over the inner held-out takes): the shipped
+# defaults (methods.OURS_TRAINING, OURS_ESTIMATOR) and their nearest alternatives, so that
+# tuning can only move away from them where the inner folds say so. Training: class-pure
+# sub-models or the clusters as found (split_labels). Runtime: equation 9 as a mixture over
+# every active state or over the likeliest phase, with none, the default or most of the
+# output from the ridge read-out (readout_blend 0, 0.4, 0.85; 0.85 suits the real takes and
+# costs the joerg corpus 1 degree, README). The per-state regression stays off (three times
+# the jerk for no accuracy on the seed-7 and seed-8 development corpora), and the smoothing
+# and follower stay as shipped (the unsmoothed row shows what they do).
 DEFAULT_TRAINING_GRID = [
     {},
-    {'hhmm': {'covariance_type': 'full', 'reg_rel': 0.5}},
+    {'split_labels': False},
 ]
-# Runtime: equation 9 over the likeliest phase or the likeliest sub-model alone, each with or
-# without the per-state regression on h_t (without: the state's finger mean). On the seed-7
-# and seed-8 development corpora (leave-one-take-out, engagement-weighted hand votes) the
-# regression added no accuracy (RMS 5.33 against 5.33 deg, 5.51 against 5.53) but three times
-# the jerk (ratio 223 against 67, 70): sensor jitter in h_t goes straight through the gain.
-# Switch smoothing and the read-out follower stay on, as in methods.OURS_ESTIMATOR (the
-# unsmoothed row shows what they do).
-DEFAULT_RUNTIME_GRID = {'output': ['likeliest', 'submodel'], 'smoothing': [2.0],
-                        'regression': [True, False],
+DEFAULT_RUNTIME_GRID = {'output': ['mixture', 'likeliest'],
+                        'smoothing': [methods.OURS_ESTIMATOR['smoothing']],
+                        'regression': [methods.OURS_ESTIMATOR['regression']],
                         'follow_time': [methods.OURS_ESTIMATOR['follow_time']],
-                        'follow_feedforward': [methods.OURS_ESTIMATOR['follow_feedforward']]}
+                        'follow_feedforward': [methods.OURS_ESTIMATOR['follow_feedforward']],
+                        'readout_blend': sorted({0.0, methods.OURS_ESTIMATOR['readout_blend'],
+                                                 0.85})}
 
 
 def default_tuner(inner_folds=3, inner_rounds=1, sensor_seed=1000, noise=None,
