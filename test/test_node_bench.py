@@ -52,6 +52,10 @@ def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
     assert 'TF->JointState' in capsys.readouterr().out
     assert result['late_frames'] >= 0 and result['burners'] == 0
     assert 0 < result['node_cpu_ms_per_body_frame'] < 1e3 / 30.0 * 2  # two cores at most
+    # Idle, the node spins and keeps DDS alive at a small share of a core.
+    assert 0 <= result['node_idle_cpu_ms_per_s'] < 500
+    assert 0 <= result['node_cpu_ms_per_body_frame_above_idle'] <= \
+        result['node_cpu_ms_per_body_frame']
     # The core without DDS cannot cost more than the node that runs it and its middleware
     # by more than the noise of a short run.
     assert 0 < result['in_process_cpu_ms_per_body_frame'] < \

@@ -22,7 +22,8 @@ now()), and receives ``/finger_joint_states``. Latency is receive time minus the
 stamp the node echoes: DDS both ways plus gathering, features, estimator and publishing. Also
 reported: the node's own processing time (status ``latency_ms``, sampled at the node's
 ``status_rate``), the node process's CPU time per answered body-frame (user + system, all its
-threads, from /proc), the frames answered later than the next input frame, the output rate
+threads, from /proc; also on top of its idle CPU, measured for two seconds before the input
+starts), the frames answered later than the next input frame, the output rate
 per body and the load average. ``--burners N`` runs N busy processes alongside, to measure
 under load. Before each run, the node's TF path without DDS (``read_tf`` and
 ``FingerSynthesizer.process`` on the same messages, in this process) is timed too: its CPU
@@ -198,8 +199,13 @@ class Probe:
                     if kv.key == 'latency_ms':
                         self.processing.append(float(kv.value))
 
-    def run(self, node_pid: int, warmup: float = 2.0) -> dict:
-        """Publish for warm-up + seconds; return the figures of the measured part."""
+    def run(self, node_pid: int, warmup: float = 2.0, idle: float = 2.0) -> dict:
+        """Idle, then publish for warm-up + seconds; return the figures of the measured part."""
+        # The node's own CPU with no input (DDS housekeeping, its timer), so that the CPU per
+        # body-frame can also be given on top of it.
+        idle_start, idle_cpu = time.perf_counter(), cpu_seconds(node_pid)
+        time.sleep(idle)
+        idle_rate = (cpu_seconds(node_pid) - idle_cpu) / (time.perf_counter() - idle_start)
         period = 1.0 / RATE
         start = time.perf_counter()
         n_warm = int(warmup * RATE)
@@ -239,6 +245,9 @@ class Probe:
                   'load_average_1min': [round(load_start, 2), round(os.getloadavg()[0], 2)]}
         body_frames = sum(len(s) for s in self.received.values())
         result['node_cpu_ms_per_body_frame'] = cpu * 1e3 / body_frames if body_frames else 0.0
+        result['node_idle_cpu_ms_per_s'] = idle_rate * 1e3
+        result['node_cpu_ms_per_body_frame_above_idle'] = (
+            max(cpu - idle_rate * elapsed, 0.0) * 1e3 / body_frames if body_frames else 0.0)
         result['tf_to_joint_state'] = percentile_summary(self.latencies)
         result['node_processing'] = percentile_summary(self.processing)
         return result
@@ -274,8 +283,8 @@ def wait_matched(probe, timeout=30.0, settle=0.25) -> bool:
 def format_table(results) -> str:
     """Return the results as a plain-text table."""
     lines = ['bodies  burners  input Hz  output Hz/body  answered  late  TF->JointState ms: '
-             'median    p99    max  node ms: median    p99  CPU ms/body-frame: node  in-process'
-             '  load']
+             'median    p99    max  node ms: median    p99  CPU ms/body-frame: node  '
+             'above idle  in-process  load']
     for r in results:
         lat, proc = r['tf_to_joint_state'], r['node_processing']
         lines.append(f"{r['bodies']:>6}  {r['burners']:>7}  {r['input_rate_hz']:>8.2f}  "
@@ -284,6 +293,7 @@ def format_table(results) -> str:
                      f"{lat['median_ms']:>25.2f} {lat['p99_ms']:>6.2f} {lat['max_ms']:>6.2f}  "
                      f"{proc['median_ms']:>15.2f} {proc['p99_ms']:>6.2f}  "
                      f"{r['node_cpu_ms_per_body_frame']:>23.2f}  "
+                     f"{r['node_cpu_ms_per_body_frame_above_idle']:>10.2f}  "
                      f"{r['in_process_cpu_ms_per_body_frame']:>10.2f}  "
                      f"{r['load_average_1min'][0]:.1f}-{r['load_average_1min'][1]:.1f}")
     return '\n'.join(lines)
