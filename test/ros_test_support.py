@@ -24,7 +24,8 @@ from pathlib import Path
 import time
 
 from finger_synth.evaluation.synthetic import make_synthetic_hhmm
-from finger_synth.learn.features import HandFeatureSpec, HandFeatureStream
+from finger_synth.learn.feature_streams import HandFeatureStream
+from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.model import FingerModel
 from finger_synth.learn.model_file import save_model
 from finger_synth.learn.readout_defaults import READOUT, usable_readout

@@ -19,8 +19,9 @@ import json
 
 from finger_synth.evaluation.synthetic import waving_frames
 from finger_synth.learn import features
-from finger_synth.learn.features import (BodyFeatureStream, hand_features, HandFeatureSpec,
-                                         HandFeatureStream)
+from finger_synth.learn.feature_streams import (BodyFeatureStream, HandFeatureStream,
+                                                update_body_streams)
+from finger_synth.learn.features import hand_features, HandFeatureSpec
 from finger_synth.learn.wrist_signal import wrist_signal
 from finger_synth.sensor import kinect
 import numpy as np
@@ -116,6 +117,32 @@ def test_body_stream_rows_are_each_hands_batch_numbers_exactly(mirror_left):
     assert (np.isnan(online[:, 0]).any(axis=1) != np.isnan(online[:, 1]).any(axis=1)).any()
     stream.reset()
     np.testing.assert_array_equal(stream.update(skeleton.frame(0)), online[0])
+
+
+@pytest.mark.parametrize('mirror_left', [True, False])
+def test_bodies_stepped_together_give_each_bodys_own_rows_exactly(mirror_left):
+    # Three bodies, damaged differently (NaN rows, gaps), stepped in one geometry step: each
+    # body's rows must be bit-equal to its hands' batch features.
+    skeletons = [_damage(make_body(120, seed=4 + b), seed=10 + b) for b in range(3)]
+    n = min(len(s) for s in skeletons)  # damage drops frames
+    skeletons = [s.subset(np.arange(n)) for s in skeletons]
+    spec = HandFeatureSpec(mirror_left=mirror_left, weights={'delta_v': 0.1})
+    sides = ('left', 'right')
+    streams = [BodyFeatureStream(sides, spec) for _ in skeletons]
+    online = [update_body_streams(streams, [s.frame(i) for s in skeletons]) for i in range(n)]
+    for b, skeleton in enumerate(skeletons):
+        rows = np.array([frame_rows[b] for frame_rows in online])
+        for k, side in enumerate(sides):
+            np.testing.assert_array_equal(rows[:, k], hand_features(skeleton, side, spec))
+    # Streams of different specs are stepped one by one, with the same result.
+    other = BodyFeatureStream(sides, HandFeatureSpec(mirror_left=not mirror_left))
+    mixed = update_body_streams([BodyFeatureStream(sides, spec), other],
+                                [skeletons[0].frame(0)] * 2)
+    np.testing.assert_array_equal(mixed[0], online[0][0])
+    with pytest.raises(ValueError, match='positions'):
+        update_body_streams(streams[:2], [skeletons[0].frame(0), kinect.SensorFrame(
+            time=0.0, positions=np.zeros((3, 3)), orientations=np.zeros((3, 4)),
+            tracking=np.zeros(3, np.int8), body_id=1)])
 
 
 def test_missing_joint_gives_a_nan_row_and_keeps_the_history():

@@ -14,12 +14,16 @@
 
 """All bodies of a stamp in one step: the same outputs as body by body."""
 
+import dataclasses
+from types import SimpleNamespace
+
 from finger_synth.evaluation.synthetic import make_synthetic_hhmm, waving_frames
 from finger_synth.learn.estimator import FingerEstimator
 from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.model import FingerModel
 from finger_synth.motion.finger_angles import joint_names
-from finger_synth.synthesis.body import NoticeKind
+from finger_synth.synthesis.body import begin_bodies, NoticeKind
+from finger_synth.synthesis.gathering import AssembledFrame
 from finger_synth.synthesis.synthesizer import FingerSynthesizer, SynthesisConfig
 import numpy as np
 import pytest
@@ -133,3 +137,30 @@ def test_all_state_emissions_of_several_frames_equal_one_by_one(covariance_type)
     np.testing.assert_allclose(together, single, rtol=1e-13, atol=1e-12)
     # One frame is the single call exactly.
     np.testing.assert_array_equal(hhmm.emission_log_likelihood(frames[:1]), single[:1])
+
+
+def test_a_frame_the_joint_feature_step_refuses_fails_alone(model):
+    # Three bodies begin together; body 2's frame has the wrong shape. Its frame fails with
+    # the reason and the others get exactly the rows their own begin() gives.
+    def bodies():
+        synth = FingerSynthesizer(model, SynthesisConfig(max_bodies=6))
+        return [synth._new_body(b) for b in (1, 2, 3)]
+
+    frames = []
+    for b in (1, 2, 3):
+        frame = waving_frames(1, body_id=b, lateral=0.7 * b, seed=b)[0]
+        frames.append(AssembledFrame(b, 10**9, frame, True, frozenset()))
+    # SensorFrame itself refuses the shape: a look-alike carries it.
+    broken = SimpleNamespace(time=frames[1].frame.time, positions=np.zeros((3, 3)),
+                             tracking=np.zeros(3, np.int8))
+    frames[1] = dataclasses.replace(frames[1], frame=broken)
+    together = begin_bodies(list(zip(bodies(), frames)), 0)
+    alone = [body.begin(frame, 0) for body, frame in zip(bodies(), frames)]
+    for (started, notices), (expected, expected_notices) in zip(together, alone):
+        assert notices == expected_notices and started.failure == expected.failure
+        for row, expected_row in zip(started.rows, expected.rows):
+            if expected_row is None:
+                assert row is None
+            else:
+                np.testing.assert_array_equal(row, expected_row)
+    assert 'positions' in together[1][0].failure and together[0][0].failure == ''

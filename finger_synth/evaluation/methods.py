@@ -32,8 +32,8 @@ import json
 
 from finger_synth.evaluation import baselines
 from finger_synth.evaluation import scoring
+from finger_synth.learn.feature_streams import HandFeatureStream
 from finger_synth.learn.features import hand_features
-from finger_synth.learn.features import HandFeatureStream
 from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.learn.training import fitted_spec
 from finger_synth.learn.training import train_takes

@@ -19,9 +19,9 @@ Each fold trains every method on the training takes only, then records each held
 with the simulated sensor (:class:`~finger_synth.sensor.simulator.SimulatedSensor`, seeded
 per take so every method sees the same noisy frames, dropped frames and lost joints) and
 feeds it frame by frame, through the streaming hand features
-(:class:`~finger_synth.learn.features.HandFeatureStream`), to the online methods; the offline
-segment search alone sees the whole held-out take. Ground truth is the take's captured finger
-angles on the frames the sensor delivered. Scoring is
+(:class:`~finger_synth.learn.feature_streams.HandFeatureStream`), to the online methods; the
+offline segment search alone sees the whole held-out take. Ground truth is the take's captured
+finger angles on the frames the sensor delivered. Scoring is
 :mod:`finger_synth.evaluation.scoring`.
 
 Hand votes (``hand_votes``, fixed to ``'engagement'`` by the evaluate command): each hand's

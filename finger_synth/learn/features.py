@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Hand features h_t from a sensor-layout skeleton, batch and streaming (paper section 3.4).
+Hand features h_t from a sensor-layout skeleton, batch (paper section 3.4).
 
 The one function that makes training and runtime agree: both compute ``h_t`` here, from a
 Kinect v2 layout skeleton (training projects mocap onto it first, runtime receives it from the
@@ -120,7 +120,8 @@ _ARM_JOINTS = {side: tuple(kinect.side_joint(name, side)
                for side in SIDES}
 _ROLL1 = np.array([1, 2, 0])
 _ROLL2 = np.array([2, 0, 1])
-_MIRROR = np.array([1.0, -1.0, 1.0])
+# Factors of the root-frame vectors of a mirrored (left) hand.
+MIRROR = np.array([1.0, -1.0, 1.0])
 _SPINE_BASE = kinect.JOINT_INDEX['SpineBase']
 _SPINE_SHOULDER = kinect.JOINT_INDEX['SpineShoulder']
 _LATERAL = {
@@ -318,13 +319,13 @@ def arm_geometry(positions, tracking, side, spec):
 
     """
     needed = list(spec.joint_indices(side))
-    mirror = _MIRROR if side == 'left' and spec.mirror_left else None
-    return _geometry(positions[:, needed, :], tracking[:, needed], mirror, spec)
+    mirror = MIRROR if side == 'left' and spec.mirror_left else None
+    return rows_geometry(positions[:, needed, :], tracking[:, needed], mirror, spec)
 
 
-def _geometry(p, states, mirror, spec):
+def rows_geometry(p, states, mirror, spec):
     """
-    arm_geometry of gathered rows: p (N, J, 3) and states (N, J) in joint_indices order.
+    Return arm_geometry of gathered rows: p (N, J, 3), states (N, J) in joint_indices order.
 
     ``mirror`` None, or (3,) or (N, 1, 3) factors of the root-frame vectors (ones for rows
     not mirrored: a product by 1.0 is exact, so a row's numbers do not depend on the others).
@@ -394,104 +395,3 @@ def hand_features(skeleton, side, spec=None):
                            geometry['arm_length'][t], rest, spec)
         out[t] = row * weights
     return out
-
-
-class BodyFeatureStream:
-    """
-    Streaming h_t of several hands of one body: one geometry step for all of them per frame.
-
-    Row k of ``update(frame)`` is exactly what :func:`hand_features` gives for ``sides[k]``
-    (the hands' joints are gathered as rows of one array and go through the same elementwise
-    arithmetic; each hand keeps its own :class:`FeatureHistory`).
-
-    Parameters
-    ----------
-    sides : sequence of str
-        ``'left'`` and/or ``'right'``, in row order.
-    spec : HandFeatureSpec, optional
-        Defaults to ``HandFeatureSpec()``.
-
-    """
-
-    def __init__(self, sides, spec=None):
-        """Create a stream with empty histories."""
-        self.sides = tuple(sides)
-        for side in self.sides:
-            check_side(side)
-        self.spec = HandFeatureSpec() if spec is None else spec
-        self._needed = np.array([self.spec.joint_indices(side) for side in self.sides])
-        mirrored = [side == 'left' and self.spec.mirror_left for side in self.sides]
-        self._mirror = (np.array([_MIRROR if m else np.ones(3) for m in mirrored])[:, None, :]
-                        if any(mirrored) else None)
-        self._rest = [np.asarray(self.spec.rest_wrist[side], float) for side in self.sides]
-        self._weights = self.spec.weight_vector()
-        self._histories = [FeatureHistory() for _ in self.sides]
-
-    @property
-    def n_features(self):
-        """Return the number of columns of h_t."""
-        return self.spec.n_features
-
-    def reset(self):
-        """Forget every hand's history (body size and velocities), e.g. for a new body."""
-        for history in self._histories:
-            history.reset()
-
-    def update(self, frame):
-        """
-        Feed one SensorFrame; return h_t per hand, shape (len(sides), n_features).
-
-        The frame needs ``time`` (s), ``positions (25, 3)`` and ``tracking (25,)``; a hand
-        whose joints are missing gets a NaN row.
-        """
-        positions = np.asarray(frame.positions, float)
-        tracking = np.asarray(frame.tracking)
-        if positions.shape != (len(kinect.JOINTS), 3) or tracking.shape != positions.shape[:1]:
-            raise ValueError(f'frame: expected positions (25, 3) and tracking (25,), got '
-                             f'{positions.shape} and {tracking.shape}')
-        geometry = _geometry(positions[self._needed], tracking[self._needed], self._mirror,
-                             self.spec)
-        out = np.full((len(self.sides), self.spec.n_features), np.nan)
-        for k in np.flatnonzero(geometry['valid']):
-            out[k] = self._histories[k].step(float(frame.time), geometry['joints'][k],
-                                             geometry['directions'][k],
-                                             geometry['arm_length'][k], self._rest[k],
-                                             self.spec) * self._weights
-        return out
-
-
-class HandFeatureStream:
-    """
-    Streaming h_t of one hand: ``update(frame)`` gives exactly :func:`hand_features`'s row.
-
-    Parameters
-    ----------
-    side : str
-        ``'left'`` or ``'right'``.
-    spec : HandFeatureSpec, optional
-        Defaults to ``HandFeatureSpec()``.
-
-    """
-
-    def __init__(self, side, spec=None):
-        """Create a stream with an empty history."""
-        self._body = BodyFeatureStream((side,), spec)
-        self.side = side
-        self.spec = self._body.spec
-
-    @property
-    def n_features(self):
-        """Return the number of columns of h_t."""
-        return self.spec.n_features
-
-    def reset(self):
-        """Forget the history (body size and velocities), e.g. when a new body appears."""
-        self._body.reset()
-
-    def update(self, frame):
-        """
-        Feed one SensorFrame; return h_t, shape (n_features,), NaN when a joint is missing.
-
-        The frame needs ``time`` (s), ``positions (25, 3)`` and ``tracking (25,)``.
-        """
-        return self._body.update(frame)[0]

@@ -27,6 +27,7 @@ import dataclasses
 import enum
 from typing import Any, NamedTuple
 
+from finger_synth.learn.feature_streams import update_body_streams
 from finger_synth.synthesis.easing import Mode, OutputShaper
 from finger_synth.synthesis.gathering import AssembledFrame
 
@@ -195,6 +196,32 @@ def shared_emissions(started: list) -> dict:
     return shared
 
 
+def begin_bodies(bodies_frames: list, receive_ns: int) -> list:
+    """
+    :meth:`BodySynthesizer.begin` of distinct bodies, their features in one geometry step.
+
+    ``bodies_frames`` is a list of (BodySynthesizer, AssembledFrame), one per body; returns
+    (StartedFrame or None, notices) per entry, as ``begin`` of each would
+    (:func:`~finger_synth.learn.feature_streams.update_body_streams`, rows bit-identical).
+    A frame the joint step refuses (it raises before any history moves) sends every body
+    through its own step, so that only that body's frame fails.
+    """
+    out, going = [], []
+    for body, frame in bodies_frames:
+        accepted, notices = body._accept(frame, receive_ns)
+        out.append([None, notices])
+        if accepted:
+            going.append((len(out) - 1, body, frame))
+    try:
+        rows = update_body_streams([body.features for _, body, _ in going],
+                                   [frame.frame for _, _, frame in going])
+    except NUMERICAL_ERRORS:
+        rows = None
+    for k, (i, body, frame) in enumerate(going):
+        out[i][0] = body._started(frame) if rows is None else StartedFrame(frame, rows[k], '')
+    return [tuple(entry) for entry in out]
+
+
 class BodySynthesizer:
     """
     All hands of one body, with the stamp checks that decide drop, reset or run.
@@ -245,6 +272,20 @@ class BodySynthesizer:
 
         Returns (the frame to :meth:`finish`, or None when it is dropped, notices so far).
         """
+        accepted, notices = self._accept(frame, receive_ns)
+        if not accepted:
+            return None, notices
+        return self._started(frame), notices
+
+    def _started(self, frame: AssembledFrame) -> 'StartedFrame':
+        try:
+            return StartedFrame(frame, self.features.update(frame.frame), '')
+        except NUMERICAL_ERRORS as error:
+            return StartedFrame(frame, [None] * len(self.hands),
+                                f'{type(error).__name__}: {error}')
+
+    def _accept(self, frame: AssembledFrame, receive_ns: int) -> tuple[bool, list]:
+        """Stamp checks and resets: (whether the frame goes on, notices)."""
         notices = []
         stamp = frame.stamp_ns
         if self.last_stamp_ns is not None:
@@ -254,12 +295,12 @@ class BodySynthesizer:
                                       f'stamp jumped back {behind:.3f} s: estimators reset'))
                 self.reset()
             elif stamp == self.last_stamp_ns:
-                return None, [Notice(NoticeKind.DUPLICATE, self.body_id, stamp,
-                                     'stamp already processed: frame dropped')]
+                return False, [Notice(NoticeKind.DUPLICATE, self.body_id, stamp,
+                                      'stamp already processed: frame dropped')]
             elif behind > 0:
-                return None, [Notice(NoticeKind.OUT_OF_ORDER, self.body_id, stamp,
-                                     f'stamp {behind * 1e3:.1f} ms behind the last one: '
-                                     'frame dropped')]
+                return False, [Notice(NoticeKind.OUT_OF_ORDER, self.body_id, stamp,
+                                      f'stamp {behind * 1e3:.1f} ms behind the last one: '
+                                      'frame dropped')]
             elif -behind > self.gap_reset:
                 notices.append(Notice(NoticeKind.GAP_RESET, self.body_id, stamp,
                                       f'{-behind:.3f} s since the last frame: '
@@ -270,11 +311,7 @@ class BodySynthesizer:
         self.last_stamp_ns = stamp
         self.last_receive_ns = receive_ns
         self.lost = False
-        try:
-            return StartedFrame(frame, self.features.update(frame.frame), ''), notices
-        except NUMERICAL_ERRORS as error:
-            return (StartedFrame(frame, [None] * len(self.hands),
-                                 f'{type(error).__name__}: {error}'), notices)
+        return True, notices
 
     def finish(self, started: 'StartedFrame', notices: list,
                all_emissions: dict | None = None) -> tuple[BodyResult, list]:

@@ -25,14 +25,15 @@ import dataclasses
 from typing import Iterable
 
 from finger_synth.learn.estimator import OUTPUT_MODES
-from finger_synth.learn.features import BodyFeatureStream, HandFeatureSpec
+from finger_synth.learn.feature_streams import BodyFeatureStream
+from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.readout_defaults import (READOUT, regression_mode, REGRESSION_MODES,
                                                  usable_readout)
 from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.kinect import JOINT_INDEX, SNAKE_NAMES
-from finger_synth.synthesis.body import (BodySynthesizer, HandPipeline, Notice, NoticeKind,
-                                         shared_emissions)
+from finger_synth.synthesis.body import (begin_bodies, BodySynthesizer, HandPipeline, Notice,
+                                         NoticeKind, shared_emissions)
 from finger_synth.synthesis.easing import OutputShaper, ShaperConfig
 from finger_synth.synthesis.gathering import FrameAssembler, StampedTransform
 
@@ -236,15 +237,17 @@ class FingerSynthesizer:
             self._run_batch(batch, receive_ns, step)
 
     def _run_batch(self, frames: list, receive_ns: int, step: Step):
-        started = []  # (body or None, StartedFrame or None, notices)
+        started = []  # [body or None, StartedFrame or None, notices]
         for frame in frames:
             notices = []
-            body = self._body(frame, notices)
-            begun = None
-            if body is not None:
-                begun, more = body.begin(frame, receive_ns)
-                notices.extend(more)
-            started.append((body, begun, notices))
+            started.append([self._body(frame, notices), None, notices])
+        # Stamp checks, then the features of all followed bodies in one geometry step.
+        following = [(entry, frame) for entry, frame in zip(started, frames)
+                     if entry[0] is not None]
+        halves = begin_bodies([(entry[0], frame) for entry, frame in following], receive_ns)
+        for (entry, _), (first_half, notices) in zip(following, halves):
+            entry[1] = first_half
+            entry[2].extend(notices)
         shared = {}
         if len(frames) > 1:
             shared = shared_emissions([(body, begun) for body, begun, _ in started
