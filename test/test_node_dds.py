@@ -274,16 +274,21 @@ def test_record_bag_holds_what_the_node_published(graph, model_file, tmp_path):
     bag = tmp_path / 'bag'
     process = start_node(model_file, tmp_path / 'bag_node.log', record_bag=str(bag),
                          output_topic='/recorded_finger_joint_states')
+    topic = '/recorded_finger_joint_states'
+    heard = []
+    # This node's own output is what its bag must hold: the test waits for that, not for the
+    # module's node (on a loaded machine one can answer well before the other).
+    recorded = harness.node.create_subscription(JointState, topic, heard.append, 100)
     try:
-        topic = '/recorded_finger_joint_states'
         # Both nodes must hear the first frame: the module's and this one.
-        assert wait_for(lambda: harness.node.count_publishers(topic) > 0
+        assert wait_for(lambda: recorded.get_publisher_count() > 0
                         and harness.tf.get_subscription_count() >= 2, 20.0)
         sent = send(harness, body_frames(10, body_id=8, seed=9))
-        assert wait_for(lambda: len(harness.received(8)) >= 10)
+        assert wait_for(lambda: len(harness.received(8)) >= 10 and len(heard) >= 10)
         time.sleep(0.3)
     finally:
         stop_logged_node(process)
+        harness.node.destroy_subscription(recorded)
     assert process.returncode == 0, (tmp_path / 'bag_node.log').read_text()
     stored = [m.decode() for m in read_bag(bag) if m.topic == '/recorded_finger_joint_states']
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in stored]

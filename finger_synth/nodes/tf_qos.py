@@ -23,7 +23,11 @@ TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# What robot_state_publisher subscribes to joint states with.
-JOINT_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+# What the synthesis node publishes joint states with: reliable and volatile, as
+# robot_state_publisher subscribes (depth 10), but with a writer history of 100 (3 s at 30
+# Hz): a reliable writer drops what a reader has not acknowledged once its history is full,
+# so a subscriber stalled by a busy machine lost frames with 10; a reader's own depth still
+# decides how much of that backlog it keeps.
+JOINT_STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
