@@ -18,7 +18,7 @@ test-oldest:
 
 # DEMO_ARGS: extra demo arguments (e.g. DEMO_ARGS=--quick).
 demo: setup
-	OPENBLAS_NUM_THREADS=1 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( ($$$$ % 100) + 101 ))} .venv/bin/python -m finger_synth demo --out out/demo $(DEMO_ARGS)
+	OPENBLAS_NUM_THREADS=1 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( ($$$$ % 51) + 51 ))} .venv/bin/python -m finger_synth demo --out out/demo $(DEMO_ARGS)
 
 lint:
 	scripts/run_tests.sh -m linter

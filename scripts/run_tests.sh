@@ -19,7 +19,7 @@ repo=$(cd "$(dirname "$0")/.." && pwd)
 "$repo/scripts/setup_env.sh"
 # DDS stays on this machine, and each run gets a domain of its own.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( ($$ % 50) + 1 ))}
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 export MPLBACKEND=Agg
 cd "$repo"

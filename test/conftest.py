@@ -19,7 +19,7 @@ import os
 # Discovery never leaves loopback, and parallel runs on one machine do not hear each other.
 # Set before any test imports rclpy; an explicit ROS_DOMAIN_ID from the caller wins.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 50))
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 # Per-frame numbers and determinism both want one BLAS thread.
 for _name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):

@@ -109,6 +109,8 @@ def test_reduced_suite_generates_evaluates_and_reports_each_corpus(tmp_path, cap
             assert 0.0 <= figures['estimation_rate'] <= 1.0
             assert figures['finger_rmse_deg'] > 0.0
         assert (out / name / 'labels.csv').is_file() and (out / 'reports' / f'{name}.json')
+    # Every held-out solo gesture has another take of its class in training: some are read.
+    assert rows['solo-seed0']['methods']['finger_synth']['estimation_rate'] > 0.0
     assert rows['take']['protocol'] == 'blocks:4'
     assert 'skipped' in rows['take'] or rows['take']['methods']['finger_synth']
     for name in rows:

@@ -89,8 +89,13 @@ def default_corpora(styles=('joerg', 'solo'), seeds=(0, 1)):
 
 
 def reduced_corpora(styles=('joerg', 'solo'), seeds=(0, 1)):
-    """Return tiny corpora of the same styles and seeds (2 protocol takes; 6 solo takes)."""
-    sizes = {'joerg': {'n_takes': 2, 'n_freeform': 0}, 'solo': {'n_takes': 6}}
+    """
+    Return tiny corpora of the same styles and seeds (2 protocol takes; 12 solo takes).
+
+    Solo takes hold one gesture each: 12 give each of its 6 classes two takes, so that leaving
+    one out still leaves the class in training (with 6, every rate read 0).
+    """
+    sizes = {'joerg': {'n_takes': 2, 'n_freeform': 0}, 'solo': {'n_takes': 12}}
     return [SuiteCorpus(style, int(seed), tuple(style_takes(style, **sizes[style])), 30.0)
             for style in styles for seed in seeds]
 
