@@ -24,6 +24,7 @@ from finger_synth.bags.messages import MARKER_ARRAY, stamp_ns_of
 from finger_synth.bags.reader import bag_info, read_bag
 from finger_synth.bags.take import (DEFAULT_START_STAMP_NS, GROUND_TRUTH_TOPIC, MARKER_TOPIC,
                                     record_take, TRACKING_TOPIC)
+from finger_synth.bags.writer import BagError, BagRecorder
 from finger_synth.cli import main as cli_main
 from finger_synth.motion.bvh import Motion
 from finger_synth.motion.bvh_reader import read_bvh
@@ -144,17 +145,30 @@ def test_ground_truth_is_the_takes_finger_angles(take, recorded):
 
 
 def test_bag_command_writes_sqlite3_and_reports_errors(take, tmp_path, capsys):
-    assert cli_main(['bag', '--take', str(take), '--out', str(tmp_path / 'b'),
+    out_dir = tmp_path / 'new' / 'b'
+    assert cli_main(['bag', '--take', str(take), '--out', str(out_dir),
                      '--storage', 'sqlite3', '--no-noise']) == 0
-    out = capsys.readouterr().out
-    assert 'sqlite3, rosbag2 format 8' in out and 'transient_local' in out
-    info = bag_info(tmp_path / 'b')
+    captured = capsys.readouterr()
+    assert 'sqlite3, rosbag2 format 8' in captured.out and 'transient_local' in captured.out
+    info = bag_info(out_dir)
     assert info.topics['/tf'].count == info.topics[GROUND_TRUTH_TOPIC].count == 60
+    # Progress counts the frames the summary names; the summary counts messages.
+    assert 'take.bvh: 120/120 frames (sensor and ground truth)' in captured.err
+    assert (f'{info.message_count} messages from 60 sensor and 60 ground-truth frames'
+            in captured.out)
     assert cli_main(['bag', '--take', str(tmp_path / 'missing.bvh'),
-                     '--out', str(tmp_path / 'c')]) == 1
-    assert 'missing.bvh' in capsys.readouterr().err
-    assert cli_main(['bag', '--take', str(take), '--out', str(tmp_path / 'b')]) == 1
-    assert 'exists' in capsys.readouterr().err
+                     '--out', str(tmp_path / 'c')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('bag: error: ') and 'missing.bvh' in err
+    assert cli_main(['bag', '--take', str(take), '--out', str(out_dir)]) == 2
+    err = capsys.readouterr().err
+    assert err == f'bag: error: {out_dir}: exists already (the bag directory must be new)\n'
+
+
+def test_bag_recorder_names_an_existing_directory_once(tmp_path):
+    with pytest.raises(BagError) as error:
+        BagRecorder(tmp_path)
+    assert str(error.value) == f'{tmp_path}: exists already'
 
 
 def test_a_centimetre_take_is_detected_and_gives_the_same_bag(take, recorded, tmp_path):

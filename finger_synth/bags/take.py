@@ -246,7 +246,8 @@ def record_take(bvh_path, out_dir, storage='mcap', scale=None, mapping=None,
 
     def report(done, total):
         if done % 300 == 1 or done == total:
-            print(f'[bag] {name}: {done}/{total} messages', file=sys.stderr, flush=True)
+            print(f'[bag] {name}: {done}/{total} frames (sensor and ground truth)',
+                  file=sys.stderr, flush=True)
 
     counts = write_take_bag(out_dir, sensor, times, truth, storage, sensor_frame, world_frame,
                             mount_xyz, mount_rpy, start_stamp_ns, truth_topic, marker_topic,

@@ -67,6 +67,9 @@ class BagRecorder:
         self.storage = storage
         self._connections = {}
         self.counts = {}
+        if self.path.exists():
+            # rosbags' own message would repeat the path after ours.
+            raise BagError(f'{self.path}: exists already')
         try:
             self._writer = Writer(self.path, version=BAG_VERSION,
                                   storage_plugin=STORAGES[storage])

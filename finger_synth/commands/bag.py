@@ -14,7 +14,9 @@
 
 """``python -m finger_synth bag``: record a BVH take through the simulated sensor as a rosbag2."""
 
-import sys
+from pathlib import Path
+
+from finger_synth.commands.outputs import fail, prepare_outputs
 
 # Heavy modules are imported in run(), so that ``--help`` stays fast.
 STORAGES = ('mcap', 'sqlite3')
@@ -27,7 +29,8 @@ def add_arguments(parser):
     """Add the bag command's options to ``parser``."""
     parser.add_argument('--take', required=True, metavar='BVH', help='mocap take to record')
     parser.add_argument('--out', required=True, metavar='BAG_DIR',
-                        help='bag directory to create (must not exist)')
+                        help='bag directory to create (must not exist; its parent folder is '
+                             'created)')
     parser.add_argument('--storage', choices=sorted(STORAGES), default='mcap',
                         help='rosbag2 storage plugin (default: mcap)')
     parser.add_argument('--scale', type=float, default=None,
@@ -35,7 +38,7 @@ def add_arguments(parser):
     parser.add_argument('--mapping', default=None,
                         help="skeleton mapping: preset ('vicon', 'mixamo') or YAML file "
                              '(default: detect)')
-    parser.add_argument('--seed', type=int, default=0, help='simulated sensor seed')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the simulated sensor noise (default 0)')
     parser.add_argument('--no-noise', action='store_true',
                         help='a perfect sensor: no noise, no dropouts')
     parser.add_argument('--sensor-frame', default='kinect_sensor',
@@ -46,11 +49,14 @@ def add_arguments(parser):
 
 
 def run(args):
-    """Record the take; print what the bag holds; return 0, or 1 with a message on error."""
+    """Record the take; print what the bag holds; return 0, or 2 with a message on error."""
     from finger_synth.bags.reader import bag_info
     from finger_synth.bags.take import record_take
     from finger_synth.sensor.simulator import SensorNoise
     try:
+        if Path(args.out).exists():
+            raise ValueError(f'{args.out}: exists already (the bag directory must be new)')
+        prepare_outputs(folders=(Path(args.out).parent,))
         recorded = record_take(
             args.take, args.out, storage=args.storage, scale=args.scale, mapping=args.mapping,
             noise=SensorNoise.none() if args.no_noise else None, seed=args.seed,
@@ -58,10 +64,11 @@ def run(args):
         info = bag_info(recorded.path)
     except (OSError, ValueError) as error:
         # BVHError, MappingError and BagError are ValueErrors naming the file.
-        print(f'bag: {error}', file=sys.stderr)
-        return 1
+        return fail('bag', error)
     print(f'{info.path} ({info.storage}, rosbag2 format {info.version}): '
-          f'{info.message_count} messages, {(info.end_ns - info.start_ns) / 1e9:.2f} s')
+          f'{info.message_count} messages from {recorded.sensor_frames} sensor and '
+          f'{recorded.truth_frames} ground-truth frames, '
+          f'{(info.end_ns - info.start_ns) / 1e9:.2f} s')
     for topic in info.topics.values():
         durability = topic.qos[0].durability.name.lower() if topic.qos else '?'
         print(f'  {topic.name:<36} {topic.msgtype:<34} {topic.count:>6}  {durability}')

@@ -20,8 +20,9 @@
 
 import json
 import os
-import sys
 import tempfile
+
+from finger_synth.commands.outputs import fail, prepare_outputs
 
 HELP = ('measure per-frame filter cost against number of segments (paper table 2), or with '
         '--train the training time and memory')
@@ -83,8 +84,11 @@ def add_arguments(parser):
     parser.add_argument('--workers', type=int, default=None,
                         help='with --train: training processes (default: train_workers '
                              'decides, 2 from 30,000 frames)')
-    parser.add_argument('--seed', type=int, default=0)
-    parser.add_argument('--report', metavar='BENCH.json', help='write the rows as JSON here')
+    parser.add_argument('--seed', type=int, default=0,
+                        help='seed of the synthetic model and input stream, or with --train '
+                             'of the take augmentation (default %(default)s)')
+    parser.add_argument('--report', metavar='BENCH.json',
+                        help='write the rows as JSON here (its folder is created)')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
 
@@ -94,11 +98,9 @@ def _run_train(args):
     try:
         takes = _sizes(args.train_takes)
     except ValueError as error:
-        print('bench: --train-takes: %s' % error, file=sys.stderr)
-        return 2
+        return fail('bench', f'--train-takes: {error}')
     if args.workers is not None and args.workers < 1:
-        print('bench: --workers must be >= 1, got %d' % args.workers, file=sys.stderr)
-        return 2
+        return fail('bench', f'--workers must be >= 1, got {args.workers}')
     with tempfile.TemporaryDirectory(prefix='bench_corpus_') as scratch:
         data = args.data
         if data is None:
@@ -119,6 +121,10 @@ def run(args):
     """Run the benchmark on one thread, print the table, write the JSON; return 0."""
     for name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
         os.environ.setdefault(name, '1')
+    try:
+        prepare_outputs(files=(args.report,))
+    except ValueError as error:
+        return fail('bench', error)
     if args.train:
         return _run_train(args)
     from threadpoolctl import threadpool_limits
@@ -128,13 +134,11 @@ def run(args):
         segments = _sizes(args.segments)
         large = _sizes(args.large_segments)
     except ValueError as error:
-        print('bench: %s' % error, file=sys.stderr)
-        return 2
+        return fail('bench', error)
     streams = [part.strip() for part in args.stream.split(',') if part.strip()]
     if not streams or set(streams) - set(bench.STREAMS):
-        print('bench: --stream: expected a comma-separated subset of %s, got %r'
-              % (','.join(bench.STREAMS), args.stream), file=sys.stderr)
-        return 2
+        return fail('bench', f'--stream: expected a comma-separated subset of '
+                             f'{",".join(bench.STREAMS)}, got {args.stream!r}')
     if args.no_references:
         segments, large = [], sorted(set(segments + large))
     estimator_kwargs = ({'prune_threshold': 0.0, 'output_threshold': 0.0} if args.exact

@@ -17,6 +17,8 @@
 import sys
 import time
 
+from finger_synth.commands.outputs import fail, prepare_outputs
+
 HELP = 'write a synthetic labelled gesture corpus (BVH takes + labels.csv)'
 
 
@@ -42,29 +44,29 @@ def add_arguments(parser):
 
 
 def run(args):
-    """Generate the corpus; return 0, or 2 with a message for bad options."""
+    """Generate the corpus; return 0, or 2 with a message for bad options or output."""
     from finger_synth.corpus.generator import generate_corpus, LABELS_FILE, style_takes
 
     n_takes, n_freeform = args.takes or 0, args.freeform or 0
     if n_takes < 0 or n_freeform < 0 or (args.takes is not None and args.freeform is not None
                                          and n_takes + n_freeform == 0):
-        print('corpus: --takes and --freeform must be >= 0 and not both 0', file=sys.stderr)
-        return 2
+        return fail('corpus', '--takes and --freeform must be >= 0 and not both 0')
     if args.fps is not None and not args.fps > 0:
-        print(f'corpus: --fps must be > 0, got {args.fps}', file=sys.stderr)
-        return 2
+        return fail('corpus', f'--fps must be > 0, got {args.fps}')
     try:
         takes = style_takes(args.style, args.takes, args.freeform)
     except ValueError as error:
-        print(f'corpus: --style {args.style}: {error}', file=sys.stderr)
-        return 2
+        return fail('corpus', f'--style {args.style}: {error}')
+    try:
+        prepare_outputs(folders=(args.out,))
+    except ValueError as error:
+        return fail('corpus', error)
     start = time.monotonic()
     try:
         paths = generate_corpus(args.out, seed=args.seed, progress=not args.quiet,
                                 takes=takes, fps=args.fps, style=args.style)
     except OSError as exc:
-        print(f'corpus: cannot write {args.out}: {exc.strerror or exc}', file=sys.stderr)
-        return 1
+        return fail('corpus', f'cannot write {args.out}: {exc.strerror or exc}')
     if not args.quiet:
         print(f'corpus: wrote {len(paths)} takes and {LABELS_FILE} to {args.out} '
               f'in {time.monotonic() - start:.1f} s (synthetic data)', file=sys.stderr)

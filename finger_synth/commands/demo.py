@@ -18,6 +18,8 @@ import os
 from pathlib import Path
 import sys
 
+from finger_synth.commands.outputs import fail, prepare_outputs
+
 HELP = ('generate the corpus, train, play a held-out take through the ROS graph, and write '
         'a bag, an animation, plots and a summary')
 
@@ -47,6 +49,10 @@ def run(args):
     os.environ.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
     for name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
         os.environ.setdefault(name, '1')
+    try:
+        prepare_outputs(files=(args.readme_frame,), folders=(args.out,))
+    except ValueError as error:
+        return fail('demo', error)
     from finger_synth.demo.run import DemoOptions, run_demo, StageError
     options = DemoOptions(out=args.out, hold_out=args.hold_out, seed=args.seed,
                           quick=args.quick, storage=args.storage,

@@ -14,29 +14,36 @@
 
 """``evaluate``: cross-validated estimation rate, finger error and smoothness, with baselines."""
 
+import argparse
 import json
 import os
 from pathlib import Path
 import sys
 
-HELP = 'leave-one-take-out evaluation against the paper variant and baselines (REPORT.json)'
+from finger_synth.commands.outputs import fail, prepare_outputs
+
+HELP = ('cross-validate the paper variant and baselines (leave one take out, k folds or '
+        'blocks of takes): rates, finger error, smoothness (REPORT.json)')
 
 
 def add_arguments(parser):
     """Add the evaluate options to ``parser``."""
     parser.add_argument('data_dirs', nargs='+', metavar='DATA_DIR',
-                        help='directories of BVH takes with labels.csv')
-    parser.add_argument('--protocol', default='loo',
+                        help='directories of BVH takes (or .bvh files); without labels.csv '
+                             'the estimation rates are left out (shown as -)')
+    parser.add_argument('--protocol', default='loo', type=protocol_option,
                         help="'loo' (leave one take out, default), 'kfold:K', or 'blocks:K' "
                              '(each take cut into K consecutive blocks, leave one block out, '
                              'a 1 s guard between training and test frames; for unlabelled '
                              'real takes)')
     parser.add_argument('--report', metavar='REPORT.json', required=True,
-                        help='write the figures here')
-    parser.add_argument('--plots', metavar='DIR', help='write the PNG figures here')
+                        help='write the figures here (its folder is created)')
+    parser.add_argument('--plots', metavar='DIR',
+                        help='write the PNG figures here (created)')
     parser.add_argument('--skeleton', metavar='PRESET|YAML',
                         help='joint mapping of the takes (default: detect a preset)')
-    parser.add_argument('--hands', choices=('left', 'right', 'both'), default='both')
+    parser.add_argument('--hands', choices=('left', 'right', 'both'), default='both',
+                        help='which hands to train and score (default %(default)s)')
     parser.add_argument('--sensor-seed', type=int, default=0,
                         help='base seed of the simulated sensor (take i uses seed + i)')
     parser.add_argument('--sensor-noise', choices=('kinect', 'none'), default='kinect',
@@ -55,33 +62,37 @@ def add_arguments(parser):
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
 
-def _folds(protocol_name, n_takes):
-    from finger_synth.evaluation import protocol
-    if protocol_name == 'loo':
-        return protocol.leave_one_out(n_takes)
-    if protocol_name.startswith('kfold:'):
-        try:
-            k = int(protocol_name.split(':', 1)[1])
-        except ValueError:
-            k = 0
-        if k >= 2:
-            return protocol.k_folds(n_takes, k)
-    raise ValueError("--protocol: expected 'loo', 'kfold:K' or 'blocks:K' with K >= 2, got %r"
-                     % protocol_name)
+def parse_protocol(text):
+    """
+    Return ``(kind, k)`` of an evaluate protocol: ('loo', None), ('kfold', K) or ('blocks', K).
+
+    Raises argparse.ArgumentTypeError (a ValueError's sibling argparse reports as a usage
+    error) naming ``text`` and the accepted forms.
+    """
+    kind, _, count = text.partition(':')
+    if text == 'loo':
+        return 'loo', None
+    if kind in ('kfold', 'blocks') and count.isdigit() and int(count) >= 2:
+        return kind, int(count)
+    raise argparse.ArgumentTypeError(
+        f"expected 'loo', 'kfold:K' or 'blocks:K' with K >= 2, got {text!r}")
 
 
-def _blocks(protocol_name, takes):
-    """Return (takes, folds, sources) for 'blocks:K', None for another protocol."""
+def protocol_option(text):
+    """Argparse ``type=`` of --protocol: ``text`` itself once :func:`parse_protocol` takes it."""
+    parse_protocol(text)
+    return text
+
+
+def _folds(protocol_name, takes):
+    """Return (takes, folds, sources): sources names each block's take for 'blocks:K'."""
     from finger_synth.evaluation import protocol
-    if not protocol_name.startswith('blocks:'):
-        return None
-    try:
-        k = int(protocol_name.split(':', 1)[1])
-    except ValueError:
-        k = 0
-    if k < 2:
-        raise ValueError("--protocol: expected 'blocks:K' with K >= 2, got %r" % protocol_name)
-    return protocol.take_blocks(takes, k)
+    kind, k = parse_protocol(protocol_name)
+    if kind == 'blocks':
+        return protocol.take_blocks(takes, k)
+    if kind == 'kfold':
+        return takes, protocol.k_folds(len(takes), k), None
+    return takes, protocol.leave_one_out(len(takes)), None
 
 
 def run(args):
@@ -97,19 +108,13 @@ def run(args):
 
     progress = not args.quiet
     try:
+        prepare_outputs(files=(args.report,), folders=(args.plots,))
         takes = load_takes(args.data_dirs, args.skeleton, progress=progress)
-        blocks = _blocks(args.protocol, takes)
-        sources = None
-        if blocks is not None:
-            takes, folds, sources = blocks
-        else:
-            folds = _folds(args.protocol, len(takes))
+        takes, folds, sources = _folds(args.protocol, takes)
     except ValueError as error:
-        print('evaluate: %s' % error, file=sys.stderr)
-        return 2
+        return fail('evaluate', error)
     if len(takes) < 2 and sources is None:
-        print('evaluate: need at least 2 takes, got %d' % len(takes), file=sys.stderr)
-        return 2
+        return fail('evaluate', f'need at least 2 takes, got {len(takes)}')
     noise = SensorNoise() if args.sensor_noise == 'kinect' else SensorNoise.none()
     tuner = None
     if args.tune == 'inner':

@@ -23,6 +23,8 @@ from pathlib import Path
 import sys
 import time
 
+from finger_synth.commands.outputs import fail, prepare_outputs
+
 HELP = ('evaluate every synthetic corpus (both styles, seeds 0 and 1) and real takes in one '
         'run: one table, SUITE.json, suite.png')
 
@@ -80,8 +82,14 @@ def command_evaluator(tune, baselines, quiet):
         argv += ['--no-baselines'] if not baselines else []
         argv += ['--quiet'] if quiet else []
         tables = io.StringIO()
+        try:
+            parsed = parser.parse_args(argv)
+        except SystemExit as refused:
+            # argparse refuses a protocol evaluate does not know (it printed why).
+            raise EntrySkipped(f'evaluate --protocol {protocol} exited with status '
+                               f'{refused.code}') from None
         with contextlib.redirect_stdout(tables):
-            status = int(evaluate_command.run(parser.parse_args(argv)) or 0)
+            status = int(evaluate_command.run(parsed) or 0)
         Path(str(report_path) + '.txt').write_text(tables.getvalue(), encoding='utf-8')
         if status != 0:
             raise EntrySkipped(f'evaluate --protocol {protocol} exited with status {status} '
@@ -100,6 +108,7 @@ def run(args):
     from finger_synth.evaluation import suite
 
     try:
+        prepare_outputs(folders=(args.out,))
         styles = _list(args.styles, str, 'styles')
         unknown = [s for s in styles if s not in STYLES]
         if unknown:
@@ -112,8 +121,7 @@ def run(args):
             styles, seeds)
         entries = suite.plan(args.out, corpora, args.real_mocap, args.real_blocks)
     except ValueError as error:
-        print(f'evaluate-suite: {error}', file=sys.stderr)
-        return 2
+        return fail('evaluate-suite', error)
     start = time.monotonic()
     evaluate = command_evaluator(args.tune, not args.no_baselines, args.quiet)
     document = suite.run_suite(entries, evaluate, args.out, progress=not args.quiet)

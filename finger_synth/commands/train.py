@@ -15,9 +15,9 @@
 """``train``: BVH takes (+ labels.csv) in, a finger model file out (paper sections 3-4)."""
 
 import json
-import os
 import re
-import sys
+
+from finger_synth.commands.outputs import fail, prepare_outputs
 
 HELP = 'train a finger model from BVH takes (segments, clusters, hierarchical HMM)'
 
@@ -28,7 +28,7 @@ def add_arguments(parser):
                         help='directory of BVH takes with an optional labels.csv (or .bvh '
                              'files)')
     parser.add_argument('--out', required=True, metavar='MODEL',
-                        help='model file to write (.npz)')
+                        help='model file to write (.npz; its folder is created)')
     parser.add_argument('--skeleton', default=None, metavar='PRESET|YAML',
                         help='joint mapping: a preset (vicon, mixamo) or a YAML file '
                              '(default: detect the preset from the joint names)')
@@ -56,7 +56,7 @@ def add_arguments(parser):
                              'at most the CPUs, from 30,000 frames, else 1); the model is the '
                              'same for any number')
     parser.add_argument('--summary-json', default=None, metavar='PATH',
-                        help='also write the training summary as JSON')
+                        help='also write the training summary as JSON (folder created)')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
 
@@ -106,11 +106,8 @@ def run(args):
     from finger_synth.learn import training, training_params, training_summary
     from finger_synth.learn.model_file import save_model
 
-    out_dir = os.path.dirname(os.path.abspath(args.out))
-    if not os.path.isdir(out_dir):
-        print(f'train: error: {out_dir}: output directory does not exist', file=sys.stderr)
-        return 2
     try:
+        prepare_outputs(files=(args.out, args.summary_json))
         params, text = _read_params(args.params)
         overrides = _overrides(args)
         try:
@@ -120,13 +117,11 @@ def run(args):
         model = training.train(args.data_dirs, skeleton=args.skeleton, hands=args.hands,
                                params=params, progress=not args.quiet, workers=args.workers)
     except (ValueError, OSError) as error:
-        print(f'train: error: {error}', file=sys.stderr)
-        return 2
+        return fail('train', error)
     try:
         save_model(model, args.out)
     except (ValueError, OSError) as error:
-        print(f'train: error: cannot write {args.out}: {error}', file=sys.stderr)
-        return 2
+        return fail('train', f'cannot write {args.out}: {error}')
     summary = model.metadata['summary']
     print(training_summary.format_summary(summary))
     print(f'model: {args.out}')

@@ -33,8 +33,17 @@ def method_rows(report):
     return rows
 
 
+# Below this a figure prints as '~0': a mean pose's jerk ratio of 5e-28 is rounding, not data.
+NEGLIGIBLE = 1e-6
+
+
 def _number(value, pattern):
-    return pattern % value if value is not None else '-'
+    """Format ``value`` for a table cell: '-' for None, '~0' for a nonzero below NEGLIGIBLE."""
+    if value is None:
+        return '-'
+    if value != 0 and abs(value) < NEGLIGIBLE:
+        return '~0'
+    return pattern % value
 
 
 def format_rate_table(report):

@@ -23,11 +23,12 @@ flipping sign) while the joint itself barely turns. An angle is flagged ``JUMP``
 largest change is above three times its 99th percentile and more than twice its joint's own
 rotation change (the decomposition amplifies the motion), ``fast`` when it is above three
 times its 99th percentile only because the capture turns the joint that far in one frame.
-Exit status 1 when a joint is flagged ``JUMP``.
+Exit status 1 when a joint is flagged ``JUMP``, 2 for a take that cannot be read.
 """
 
 import argparse
 import json
+from pathlib import Path
 import sys
 
 from finger_synth.motion.bvh_reader import read_bvh
@@ -99,17 +100,41 @@ def joint_rotation_steps(motion, mapping, side):
     return out
 
 
-def main(argv=None):
-    """Print the per-joint table for one take; return 1 if a joint jumps, else 0."""
-    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    parser.add_argument('take', help='BVH take with fingers')
-    parser.add_argument('--skeleton', default=None,
-                        help='mapping preset or YAML (default: detect from the joint names)')
-    parser.add_argument('--json', default=None, help='also write the table as JSON here')
-    args = parser.parse_args(argv)
+def _parser():
+    # The help shows the module text without its reST markup.
+    parser = argparse.ArgumentParser(prog='python -m finger_synth.motion.angle_jumps',
+                                     description=__doc__.strip().replace('``', ''),
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('take', metavar='TAKE.bvh', help='BVH take with fingers')
+    parser.add_argument('--skeleton', default=None, metavar='PRESET|YAML',
+                        help='joint mapping: a preset (vicon, mixamo) or a YAML file '
+                             '(default: detect the preset from the joint names)')
+    parser.add_argument('--json', default=None, metavar='PATH',
+                        help='also write the table as JSON to this file (its folder is created)')
+    return parser
+
+
+def _read(args):
+    """Return (motion, mapping, angles (F, 40) radians) of the take; ValueError/OSError."""
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     motion = read_bvh(args.take)
     mapping = resolve_mapping(args.skeleton, motion.skeleton)
     angles = np.hstack([finger_angles(motion, mapping, side) for side in ('left', 'right')])
+    if angles.shape[0] < 2:
+        raise ValueError(f'{args.take}: {angles.shape[0]} frame(s), need at least 2')
+    return motion, mapping, angles
+
+
+def main(argv=None):
+    """Print the per-joint table for one take; return 1 if a joint jumps, 2 on bad input."""
+    args = _parser().parse_args(argv)
+    try:
+        motion, mapping, angles = _read(args)
+    except (ValueError, OSError) as error:
+        # BVHError and MappingError are ValueErrors naming the file and line.
+        print(f'angle_jumps: error: {error}', file=sys.stderr)
+        return 2
     names = joint_names('left') + joint_names('right')
     largest, limit = angle_jumps(angles)
     at = np.abs(np.diff(angles, axis=0)).argmax(axis=0)

@@ -1,0 +1,60 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The commands' output paths, made ready before any work so that a bad one costs nothing."""
+
+from pathlib import Path
+import sys
+
+
+def fail(command, message):
+    """Print ``<command>: error: <message>`` on stderr; return 2, the usage-error status."""
+    print(f'{command}: error: {message}', file=sys.stderr)
+    return 2
+
+
+def _make_folder(folder):
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise ValueError(f'{folder}: exists and is not a folder') from None
+    except OSError as error:
+        raise ValueError(f'{folder}: cannot create the folder: {error.strerror or error}') \
+            from None
+
+
+def prepare_outputs(files=(), folders=()):
+    """
+    Create the parent folder of each output file and each output folder (with parents).
+
+    Parameters
+    ----------
+    files : iterable of str or Path or None
+        Files a command will write (None entries, options not given, are skipped).
+    folders : iterable of str or Path or None
+        Folders a command will write into.
+
+    Raises
+    ------
+    ValueError
+        Naming the path once: an output file that is a folder, or a folder that cannot be
+        created (a file is in the way, no permission).
+
+    """
+    for path in (Path(p) for p in files if p is not None):
+        if path.is_dir():
+            raise ValueError(f'{path}: is a folder, expected a file name')
+        _make_folder(path.parent)
+    for path in (Path(p) for p in folders if p is not None):
+        _make_folder(path)
