@@ -159,8 +159,10 @@ def test_evaluate_command_writes_report_and_plots(corpus, tmp_path):
                                       'nearest_neighbour', 'segment_search'}
     for name in ('confusion.png', 'error_over_time.png', 'gesture_angles.png'):
         assert (tmp_path / 'plots' / name).stat().st_size > 10000
-    assert main(['evaluate', str(folder), '--protocol', 'bogus', '--report',
-                 str(report), '--quiet']) == 2
+    with pytest.raises(SystemExit) as refused:  # argparse's usage error, before any loading
+        main(['evaluate', str(folder), '--protocol', 'bogus', '--report', str(report),
+              '--quiet'])
+    assert refused.value.code == 2
 
 
 def test_blocks_hold_out_one_block_and_train_clear_of_its_guard(corpus):
@@ -226,5 +228,7 @@ def test_evaluate_command_runs_blocks_on_a_single_take(corpus, tmp_path, capsys)
     assert data['baselines']['mean_pose']['finger_rmse_ratio'] == pytest.approx(1.0)
     out = capsys.readouterr().out
     assert 'vs_mean' in out and 'segment_search' in out
-    assert main(['evaluate', str(single), '--protocol', 'blocks:1', '--report', str(report),
-                 '--quiet']) == 2
+    with pytest.raises(SystemExit) as refused:
+        main(['evaluate', str(single), '--protocol', 'blocks:1', '--report', str(report),
+              '--quiet'])
+    assert refused.value.code == 2

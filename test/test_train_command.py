@@ -29,8 +29,9 @@ def data(tmp_path_factory):
 
 
 def test_train_writes_a_model_and_prints_the_summary(data, tmp_path, capsys):
-    out = tmp_path / 'model.npz'
-    summary_path = tmp_path / 'summary.json'
+    # Both files in folders that do not exist yet: the command creates them.
+    out = tmp_path / 'models' / 'model.npz'
+    summary_path = tmp_path / 'summaries' / 'summary.json'
     code = cli.main(['train', str(data), '--out', str(out), '--skeleton', 'vicon',
                      '--hands', 'right', '--static-threshold', '0.1', '--summary-json',
                      str(summary_path)])
@@ -87,7 +88,7 @@ PARAM_FILES = {
     ('label_start_past_end', 'labels.csv:2: start_frame: 100000 is past the end of take'),
     ('label_unknown_take', "labels.csv:3: file: take 'other' is not in the directory"),
     ('bad_skeleton', 'neither a preset'),
-    ('no_out_dir', 'output directory does not exist'),
+    ('out_dir_is_a_file', 'blocker: exists and is not a folder'),
 ])
 def test_bad_input_exits_2_with_a_message(data, tmp_path, capsys, case, expected):
     args = ['train', str(data), '--out', str(tmp_path / 'm.npz'), '--quiet']
@@ -109,8 +110,9 @@ def test_bad_input_exits_2_with_a_message(data, tmp_path, capsys, case, expected
         args += ['--min-length', '0']
     elif case == 'bad_skeleton':
         args += ['--skeleton', 'nosuchrig']
-    elif case == 'no_out_dir':
-        args[3] = str(tmp_path / 'missing' / 'm.npz')
+    elif case == 'out_dir_is_a_file':
+        (tmp_path / 'blocker').write_text('')
+        args[3] = str(tmp_path / 'blocker' / 'm.npz')
     code = cli.main(args)
     captured = capsys.readouterr()
     assert code == 2

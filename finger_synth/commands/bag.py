@@ -38,7 +38,8 @@ def add_arguments(parser):
     parser.add_argument('--mapping', default=None,
                         help="skeleton mapping: preset ('vicon', 'mixamo') or YAML file "
                              '(default: detect)')
-    parser.add_argument('--seed', type=int, default=0, help='seed of the simulated sensor noise (default 0)')
+    parser.add_argument('--seed', type=int, default=0,
+                        help='seed of the simulated sensor noise (default 0)')
     parser.add_argument('--no-noise', action='store_true',
                         help='a perfect sensor: no noise, no dropouts')
     parser.add_argument('--sensor-frame', default='kinect_sensor',

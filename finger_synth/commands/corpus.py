@@ -47,6 +47,10 @@ def run(args):
     """Generate the corpus; return 0, or 2 with a message for bad options or output."""
     from finger_synth.corpus.generator import generate_corpus, LABELS_FILE, style_takes
 
+    try:
+        prepare_outputs(folders=(args.out,))
+    except ValueError as error:
+        return fail('corpus', error)
     n_takes, n_freeform = args.takes or 0, args.freeform or 0
     if n_takes < 0 or n_freeform < 0 or (args.takes is not None and args.freeform is not None
                                          and n_takes + n_freeform == 0):
@@ -57,10 +61,6 @@ def run(args):
         takes = style_takes(args.style, args.takes, args.freeform)
     except ValueError as error:
         return fail('corpus', f'--style {args.style}: {error}')
-    try:
-        prepare_outputs(folders=(args.out,))
-    except ValueError as error:
-        return fail('corpus', error)
     start = time.monotonic()
     try:
         paths = generate_corpus(args.out, seed=args.seed, progress=not args.quiet,

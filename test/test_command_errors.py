@@ -1,0 +1,148 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The offline commands: output folders made (or refused) before any work, usage errors, help."""
+
+import argparse
+
+from finger_synth import cli
+from finger_synth.evaluation import report
+from finger_synth.motion import angle_jumps
+import pytest
+
+
+# (command line with OUT for the output path, the output's role): every output option of the
+# offline commands. Each line also has a bad input that the command only reaches after its
+# outputs are ready, so the folder must exist although the command fails.
+OUTPUT_FILES = [
+    (['evaluate', 'NOWHERE', '--report', 'OUT'], 'file'),
+    (['evaluate', 'NOWHERE', '--report', 'r.json', '--plots', 'OUT'], 'folder'),
+    (['train', 'NOWHERE', '--out', 'OUT'], 'file'),
+    (['train', 'NOWHERE', '--out', 'm.npz', '--summary-json', 'OUT'], 'file'),
+    (['bench', '--stream', 'bogus', '--report', 'OUT'], 'file'),
+    (['bench', '--train', '--train-takes', 'x', '--report', 'OUT'], 'file'),
+    (['corpus', '--takes', '0', '--freeform', '0', '--out', 'OUT'], 'folder'),
+    (['evaluate-suite', '--styles', 'bogus', '--out', 'OUT'], 'folder'),
+    (['bag', '--take', 'NOWHERE', '--out', 'OUT'], 'bag'),
+]
+
+
+def _argv(line, tmp_path, out):
+    return [str(tmp_path / 'nowhere') if a == 'NOWHERE' else
+            str(out) if a == 'OUT' else
+            str(tmp_path / a) if a.endswith(('.json', '.npz')) else a for a in line]
+
+
+@pytest.mark.parametrize('line, role', OUTPUT_FILES)
+def test_output_folders_are_created_before_the_work(tmp_path, capsys, line, role):
+    out = tmp_path / 'missing' / 'deeper' / ('o' if role in ('folder', 'bag') else 'o.json')
+    code = cli.main(_argv(line, tmp_path, out))
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith(f'{line[0]}: error: '), err
+    assert 'Traceback' not in err
+    assert (out if role == 'folder' else out.parent).is_dir()
+
+
+@pytest.mark.parametrize('line, role', OUTPUT_FILES)
+def test_a_file_in_the_way_is_refused_at_once(tmp_path, capsys, line, role):
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('not a folder')
+    out = blocker if role == 'folder' else blocker / 'o'
+    code = cli.main(_argv(line, tmp_path, out))
+    err = capsys.readouterr().err
+    assert code == 2
+    if role == 'bag':
+        assert err == f'bag: error: {out.parent}: exists and is not a folder\n'
+    else:
+        assert err == f'{line[0]}: error: {blocker}: exists and is not a folder\n'
+
+
+def test_an_existing_folder_as_output_file_is_refused(tmp_path, capsys):
+    assert cli.main(['train', str(tmp_path / 'nowhere'), '--out', str(tmp_path)]) == 2
+    assert capsys.readouterr().err == \
+        f'train: error: {tmp_path}: is a folder, expected a file name\n'
+
+
+def test_demo_refuses_an_out_that_is_a_file(tmp_path, capsys):
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('')
+    assert cli.main(['demo', '--out', str(blocker)]) == 2
+    assert capsys.readouterr().err == f'demo: error: {blocker}: exists and is not a folder\n'
+
+
+@pytest.mark.parametrize('protocol', ['kfold3', 'kfold:1', 'blocks:x', 'loo:2', 'blocks:'])
+def test_a_bad_protocol_is_a_usage_error_before_loading(tmp_path, capsys, protocol):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(['evaluate', str(tmp_path / 'nowhere'), '--report', str(tmp_path / 'r.json'),
+                  '--protocol', protocol])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2
+    assert ("evaluate: error: argument --protocol: expected 'loo', 'kfold:K' or 'blocks:K' "
+            f'with K >= 2, got {protocol!r}') in err
+
+
+@pytest.mark.parametrize('protocol', ['loo', 'kfold:2', 'blocks:4'])
+def test_good_protocols_parse(protocol):
+    args = cli.build_parser().parse_args(['evaluate', 'd', '--report', 'r', '--protocol',
+                                          protocol])
+    assert args.protocol == protocol
+
+
+def _parsers():
+    parser = cli.build_parser()
+    subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return list(subparsers.choices.items()) + [('angle_jumps', angle_jumps._parser())]
+
+
+@pytest.mark.parametrize('name, parser', _parsers(), ids=lambda p: p if isinstance(p, str)
+                         else '')
+def test_every_option_has_help_and_no_rest_markup(name, parser):
+    undocumented = [a.dest for a in parser._actions if not a.help]
+    assert not undocumented, f'{name}: no help for {undocumented}'
+    assert '``' not in parser.format_help()
+
+
+def test_evaluate_help_says_what_it_does():
+    evaluate = ' '.join(dict(_parsers())['evaluate'].format_help().split())
+    assert 'k folds' in evaluate and 'without labels.csv' in evaluate
+
+
+def test_angle_jumps_reports_a_truncated_take(tmp_path, capsys):
+    take = tmp_path / 'bad.bvh'
+    take.write_text('HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n')
+    assert angle_jumps.main([str(take)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('angle_jumps: error: ') and str(take) in err
+    assert 'Traceback' not in err and len(err.splitlines()) == 1
+
+
+def test_negligible_figures_print_as_about_zero():
+    figures = {'estimation_rate': 0.0, 'finger_rmse_deg': 3.25, 'finger_p95_deg': 0.0,
+               'jerk_ratio': 4.98e-28}
+    table = report.format_rate_table(dict(figures, method='mean', baselines={}))
+    row = table.splitlines()[1].split()
+    assert row == ['mean', '0.0', '%', '3.25', '0.00', '~0']
+    motion = report.format_motion_table({'method': 'mean', 'finger_corr': -3e-9,
+                                         'finger_rmse_deg': 2e-6})
+    assert motion.splitlines()[1].split() == ['mean', '0.00', '-', '~0', '-', '-']
+
+
+def test_the_suite_skips_an_entry_whose_protocol_evaluate_refuses(tmp_path, capsys):
+    from finger_synth.commands.evaluate_suite import command_evaluator
+    from finger_synth.evaluation.suite import EntrySkipped
+
+    evaluate = command_evaluator('none', baselines=False, quiet=True)
+    with pytest.raises(EntrySkipped, match='kfold3 exited with status 2'):
+        evaluate(tmp_path, 'kfold3', tmp_path / 'r.json')
+    assert "got 'kfold3'" in capsys.readouterr().err
