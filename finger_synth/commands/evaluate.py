@@ -32,6 +32,7 @@ def add_arguments(parser):
                         help='directories of BVH takes (or .bvh files); without labels.csv '
                              'the estimation rates are left out (shown as -)')
     parser.add_argument('--protocol', default='loo', type=protocol_option,
+                        metavar='loo|kfold:K|blocks:K',
                         help="'loo' (leave one take out, default), 'kfold:K', or 'blocks:K' "
                              '(each take cut into K consecutive blocks, leave one block out, '
                              'a 1 s guard between training and test frames; for unlabelled '
