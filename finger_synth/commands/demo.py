@@ -46,7 +46,7 @@ def run(args):
     """Run the demo; print the summary; return 0, or 1 naming the stage that failed."""
     # DDS stays on this machine, in a domain of its own, unless the caller chose otherwise.
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
+    os.environ.setdefault('ROS_DOMAIN_ID', str(51 + os.getpid() % 51))
     for name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
         os.environ.setdefault(name, '1')
     try:
