@@ -152,3 +152,35 @@ def test_missing_bag_exits_non_zero_with_message(tmp_path):
                             capture_output=True, text=True, timeout=60)
     assert result.returncode != 0
     assert 'nope' in result.stderr and 'not a rosbag2 directory' in result.stderr
+
+
+def test_topics_the_bag_lacks_are_refused_naming_the_bag_topics(bag):
+    result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),
+                             '--topics', '/tf', '/nope'], env=dict(os.environ),
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1, result.stderr
+    assert 'Traceback' not in result.stderr
+    fatal = [line for line in result.stderr.splitlines() if '[FATAL]' in line]
+    assert len(fatal) == 1 and 'no topic /nope in the bag' in fatal[0], result.stderr
+    assert ('/finger_joint_states_ground_truth, /tf, /tf_static' in fatal[0]), fatal[0]
+
+
+def test_topics_without_tf_static_play_no_tf_static(bag, context):
+    listener = _Listener(context)
+    process = _replay(bag, '--rate', '2.0', '--topics', '/tf')
+    listener.spin_until(lambda: process.poll() is not None, 30.0)
+    listener.spin_until(lambda: False, 0.3)
+    output = process.communicate()[0]
+    assert process.returncode == 0, output
+    assert len(listener.tf) == N_FRAMES, output
+    assert listener.static == [] and listener.joints == []
+
+
+def test_help_shows_the_bag_as_required_and_the_parameters():
+    result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', '--help'],
+                            env=dict(os.environ), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    usage = result.stdout.splitlines()[0]
+    assert 'replay BAG ' in usage and '[bag]' not in usage and '[BAG]' not in usage
+    assert '``' not in result.stdout
+    assert 'wait_for_subscribers' in result.stdout and 'start_offset' in result.stdout

@@ -178,7 +178,7 @@ class FingerSynthNode(Node):
 
 def main(args=None) -> int:
     """Run the node until SIGINT/SIGTERM; return 0, or 1 when it cannot start."""
-    return run_node(NODE_NAME, FingerSynthNode, args,
+    return run_node(NODE_NAME, FingerSynthNode, PARAMETERS, args,
                     run=lambda node, stop: spin_until(node, stop,
                                                       executor_class=fastest_executor))
 

@@ -109,7 +109,7 @@ class JointStateRecorder(Node):
 
 def main(args=None) -> int:
     """Record until SIGINT/SIGTERM (or max_messages); return 0, or 1 when it cannot start."""
-    return run_node(NODE_NAME, JointStateRecorder, args,
+    return run_node(NODE_NAME, JointStateRecorder, PARAMETERS, args,
                     run=lambda node, stop: spin_until(node, stop, lambda: node.done))
 
 

@@ -193,7 +193,7 @@ class KinectBridge(Node):
 
 def main(args=None) -> int:
     """Run the bridge until SIGINT/SIGTERM; return 0, or 1 when it cannot start."""
-    return run_node(NODE_NAME, KinectBridge, args)
+    return run_node(NODE_NAME, KinectBridge, PARAMETERS, args)
 
 
 if __name__ == '__main__':

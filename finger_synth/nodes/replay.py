@@ -15,12 +15,8 @@
 """
 replay: play a rosbag2 into the live graph where ``ros2 bag play`` is not installed.
 
-Usage::
-
-    replay BAG [--rate 2.0] [--loop] [--start-offset 3.0] [--no-clock] [--clock-rate 100]
-               [--topics /tf /tf_static] [--delay 0.5]
-
-or as ROS parameters (``--ros-args -p bag:=BAG -p rate:=2.0``). Messages are republished as
+Usage: ``replay BAG [--rate 2.0] [--loop] [--start-offset 3.0] [--topics /tf ...]`` (all
+options: ``--help``) or ROS parameters (``--ros-args -p bag:=BAG -p rate:=2.0``). Messages are republished as
 the CDR bytes stored in the bag, with their recorded spacing divided by ``rate``; each topic
 is offered with the reliability and durability recorded in the bag (``/tf_static``
 transient-local, so late joiners still get it), ``/tf_static`` is published first even with
@@ -37,7 +33,7 @@ import time
 from finger_synth.bags.playback import offered_qos, PlaybackPlan
 from finger_synth.bags.reader import bag_info, BagError, read_bag
 from finger_synth.nodes.parameters import declare_parameters
-from finger_synth.nodes.runtime import run_node, StartupError
+from finger_synth.nodes.runtime import parameter_table, run_node, StartupError
 import rclpy
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -87,6 +83,10 @@ class ReplayNode(Node):
         topics = [t for t in value['topics'] if t] or None
         try:
             self.info = bag_info(value['bag'])
+            unknown = sorted(set(topics or ()) - set(self.info.topics))
+            if unknown:
+                raise StartupError(f'{value["bag"]}: no topic {", ".join(unknown)} in the bag; '
+                                   f'it has {", ".join(sorted(self.info.topics))}')
             messages = list(read_bag(value['bag'], topics))
             self.plan = PlaybackPlan(
                 messages, rate=value['rate'], start_offset=value['start_offset'],
@@ -160,8 +160,13 @@ class ReplayNode(Node):
 
 
 def _parse_args(argv):
-    parser = argparse.ArgumentParser(prog='replay', description=__doc__.strip().splitlines()[0])
-    parser.add_argument('bag', nargs='?', help='rosbag2 directory')
+    parser = argparse.ArgumentParser(
+        prog='replay', formatter_class=argparse.RawDescriptionHelpFormatter,
+        usage='python -m finger_synth.nodes.replay BAG [options] [--ros-args -p name:=value ...]',
+        description=__doc__.strip().splitlines()[0].replace('``', ''),
+        epilog=f'parameters (name, default, description):\n{parameter_table(PARAMETERS)}')
+    parser.add_argument('bag', nargs='?', metavar='BAG',  # nargs='?': -p bag:=BAG also works
+                        help='rosbag2 directory (required, here or as -p bag:=BAG)')
     parser.add_argument('--rate', type=float, help='speed factor (default 1.0)')
     parser.add_argument('--loop', action='store_true', default=None, help='play forever')
     parser.add_argument('--start-offset', type=float, help='seconds of bag time to skip')
@@ -179,17 +184,14 @@ def main(args=None):
     """Console entry ``replay``: parse arguments, play the bag, return an exit code."""
     argv = sys.argv if args is None else args
     options = _parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
-    overrides = []
-    for name in PARAMETERS:
-        value = getattr(options, name)
-        if value is not None:
-            overrides.append(Parameter(name, value=value))
+    overrides = [Parameter(name, value=getattr(options, name)) for name in PARAMETERS
+                 if getattr(options, name) is not None]
 
     def play(node, stop):
         count = node.play(stop)
         node.get_logger().info(f'done: {count} messages published')
 
-    return run_node('replay', lambda: ReplayNode(overrides), argv, run=play)
+    return run_node('replay', lambda: ReplayNode(overrides), PARAMETERS, argv, run=play)
 
 
 if __name__ == '__main__':

@@ -22,10 +22,13 @@ docker send) are handled alike: during start-up a signal abandons it; while runn
 loop ends between two callbacks, so that no callback meets a shut-down context. Then the node
 is destroyed (its ``destroy_node`` closes sources and flushes bags), rclpy shuts down and the
 exit status is 0. rclpy's own signal handlers are not installed: they shut the context down
-under a running callback (``publisher's context is invalid``).
+under a running callback (``publisher's context is invalid``). ``-h``/``--help`` before any
+``--ros-args`` prints the node's usage and parameter table (:func:`node_help`) and exits 0
+without initialising rclpy.
 """
 
 import signal
+import sys
 import threading
 from typing import Callable
 
@@ -88,7 +91,36 @@ def fastest_executor(context):
     return EventsExecutor(context=context)
 
 
-def run_node(name: str, make_node: Callable[[], object], args=None,
+def help_requested(args) -> bool:
+    """Return True when ``-h`` or ``--help`` comes before any ``--ros-args`` in ``args``."""
+    own = list(args[1:])
+    if '--ros-args' in own:
+        own = own[:own.index('--ros-args')]
+    return '-h' in own or '--help' in own
+
+
+def parameter_table(parameters: dict) -> str:
+    """
+    Return a node's ``{name: (default, description)}`` table as aligned text lines.
+
+    One line per parameter: its name, default (Python literal) and description.
+    """
+    width = max(len(name) for name in parameters)
+    shown = {name: repr(default) for name, (default, _) in parameters.items()}
+    # A long default (a package:// path) overruns its column rather than widening every line.
+    column = min(24, max(len(text) for text in shown.values()))
+    return '\n'.join(f'  {name:<{width}}  {shown[name]:<{column}}  {description}'
+                     for name, (_, description) in parameters.items())
+
+
+def node_help(name: str, parameters: dict) -> str:
+    """Return the ``--help`` text of node ``name`` (module ``finger_synth.nodes.<name>``)."""
+    return (f'{name}\n\nusage: python -m finger_synth.nodes.{name} '
+            f'--ros-args -p name:=value ...\n\nparameters (name, default, description):\n'
+            f'{parameter_table(parameters)}\n')
+
+
+def run_node(name: str, make_node: Callable[[], object], parameters: dict, args=None,
              run: Callable[[object, threading.Event], None] | None = None) -> int:
     """
     Initialise rclpy, build the node, run it until a stop signal, and shut down; return 0 or 1.
@@ -99,6 +131,8 @@ def run_node(name: str, make_node: Callable[[], object], args=None,
         the node's name, for the start-up error message.
     make_node
         builds the node; raises :class:`StartupError` when it cannot start.
+    parameters
+        the node's ``{name: (default, description)}`` table, shown by ``--help``.
     args
         command-line arguments for ``rclpy.init`` (None: ``sys.argv``).
     run
@@ -107,9 +141,13 @@ def run_node(name: str, make_node: Callable[[], object], args=None,
 
     Returns
     -------
-    0 when the node ran and stopped (a signal, or its own end); 1 when it could not start.
+    0 when the node ran and stopped (a signal, or its own end), or printed its help; 1 when
+    it could not start.
 
     """
+    if help_requested(sys.argv if args is None else args):
+        print(node_help(name, parameters), end='')
+        return 0
     stop = threading.Event()
     phase = ['starting']
 
