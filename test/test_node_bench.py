@@ -61,3 +61,24 @@ def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
     assert 0 < result['in_process_cpu_ms_per_body_frame'] < \
         2 * result['node_cpu_ms_per_body_frame']
     assert format_table(report['results']).count('\n') == 1
+
+
+@pytest.mark.parametrize('options', [['--seconds', '0'], ['--seconds', '-1'],
+                                     ['--warmup', '-0.5']])
+def test_non_positive_seconds_or_negative_warmup_are_refused(options, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(['--bodies', '1', *options])
+    assert exit_info.value.code == 2
+    assert 'latency_bench: error: --seconds must be > 0 and --warmup >= 0' in \
+        capsys.readouterr().err
+
+
+@pytest.mark.ros
+def test_an_unreadable_model_is_an_error_line_not_a_traceback(tmp_path, capsys):
+    truncated = tmp_path / 'truncated.npz'
+    truncated.write_bytes(write_synthetic_model(tmp_path / 'm.npz').read_bytes()[:300])
+    for model in (tmp_path / 'nope.npz', truncated):
+        assert main(['--model', str(model), '--bodies', '1', '--seconds', '1']) == 2
+        err = capsys.readouterr().err
+        assert err.startswith('latency_bench: error: ') and str(model) in err
+        assert err.count('\n') == 1

@@ -53,6 +53,7 @@ from finger_synth.nodes.parameters import resolve_package_uri
 from finger_synth.nodes.skeleton_messages import transform_msg
 from finger_synth.nodes.tf_cdr import ns_to_stamp, read_tf
 from finger_synth.sensor.tf_layout import skeleton_transforms
+from finger_synth.synthesis.parameters import SetupError
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
 import numpy as np
 import rclpy
@@ -334,7 +335,7 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
 
 
 def main(argv=None) -> int:
-    """Run the benchmark; return 0, or 1 when the node does not come up."""
+    """Run the benchmark; return 0, 1 when the node does not come up, 2 on bad arguments."""
     parser = argparse.ArgumentParser(prog='latency_bench', description=__doc__.split('\n\n')[0])
     parser.add_argument('--model', help='model file (default: a synthetic 2 x 1200-state one)')
     parser.add_argument('--bodies', type=int, nargs='+', default=[1, 6],
@@ -354,6 +355,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if min(args.burners) < 0 or min(args.bodies) < 1 or args.in_process_frames < 10:
         parser.error('--bodies must be >= 1, --burners >= 0 and --in-process-frames >= 10')
+    if not (args.seconds > 0 and args.warmup >= 0):
+        parser.error(f'--seconds must be > 0 and --warmup >= 0 (got --seconds {args.seconds:g} '
+                     f'--warmup {args.warmup:g})')
     # Loopback only, and a domain of its own so that other graphs on the machine stay out.
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
@@ -371,6 +375,9 @@ def main(argv=None) -> int:
                     if result is None:
                         return 1
                     results.append(result)
+        except SetupError as error:  # an unreadable --model, met by the in-process timing
+            print(f'latency_bench: error: {error}', file=sys.stderr)
+            return 2
         finally:
             rclpy.shutdown(context=context)
     report = {'model': str(args.model or 'synthetic'), 'rate_hz': RATE,
