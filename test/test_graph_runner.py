@@ -32,7 +32,8 @@ from finger_synth.motion.finger_angles import joint_names
 from finger_synth.synthesis.recording import (JointStateLog, JointStateRecord,
                                               read_joint_state_log, RecordingError)
 from finger_synth.tools.graph_runner import (build_parser, check_override, graph_children,
-                                             GraphOptions, params_files_for, run_graph)
+                                             GraphOptions, main, model_is_given,
+                                             params_files_for, run_graph)
 
 import numpy as np
 import pytest
@@ -84,6 +85,33 @@ def test_command_line_builds_the_children(tmp_path):
     typed = graph_children(GraphOptions(model='m.npz', bridge=False, synth_params=['hands:=right'],
                                         config_dir=str(REPO / 'config')))
     assert [c.name for c in typed] == ['synthesis'] and typed[0].command() == synth
+
+
+def _synthesis(**options):
+    (child,) = graph_children(GraphOptions(bridge=False, **options))
+    return child
+
+
+def test_a_model_comes_from_model_an_override_or_a_parameter_file(tmp_path):
+    config = str(REPO / 'config')  # its model_path is ''
+    assert not model_is_given(_synthesis(config_dir=config))
+    assert model_is_given(_synthesis(model='m.npz', config_dir=config))
+    assert model_is_given(_synthesis(synth_params=['model_path:=m.npz'], config_dir=config))
+    assert not model_is_given(_synthesis(model='m.npz', synth_params=['model_path:='],
+                                         config_dir=config))
+    (tmp_path / 'all.yaml').write_text("/**:\n  ros__parameters:\n    model_path: m.npz\n")
+    assert model_is_given(_synthesis(config_dir=str(tmp_path)))
+    (tmp_path / 'z.yaml').write_text("finger_synth_node:\n  ros__parameters:\n"
+                                     "    model_path: ''\n")
+    assert not model_is_given(_synthesis(config_dir=str(tmp_path)))
+
+
+def test_no_model_is_refused_before_any_node_starts(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(['--no-bridge', '--duration', '1'])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert 'finger_synth_graph: error: --model is required' in err and '[FATAL]' not in err
 
 
 def test_joint_state_log_round_trip_and_errors(tmp_path):

@@ -127,15 +127,47 @@ def params_files_for(node_name: str, config_dir) -> list:
     A file counts when its top level has a key ``node_name`` (with or without a leading
     slash) or ``/**``. Raises ValueError naming a file that is not valid YAML.
     """
-    found = []
-    for path in sorted(Path(config_dir).glob('*.yaml')):
-        try:
-            data = yaml.safe_load(path.read_text(encoding='utf-8'))
-        except yaml.YAMLError as error:
-            raise ValueError(f'{path}: not valid YAML: {error}') from None
-        if isinstance(data, dict) and ({node_name, '/' + node_name, '/**'} & set(data)):
-            found.append(path)
-    return found
+    return [path for path in sorted(Path(config_dir).glob('*.yaml'))
+            if _node_sections(node_name, _read_yaml(path))]
+
+
+def _read_yaml(path: Path):
+    try:
+        return yaml.safe_load(path.read_text(encoding='utf-8'))
+    except yaml.YAMLError as error:
+        raise ValueError(f'{path}: not valid YAML: {error}') from None
+
+
+def _node_sections(node_name: str, data) -> list:
+    # The top-level sections of one parameter file that apply to node_name, in file order.
+    if not isinstance(data, dict):
+        return []
+    return [section for key, section in data.items() if key in (node_name, '/' + node_name, '/**')]
+
+
+def configured_parameter(node_name: str, name: str, params_files):
+    """
+    Return the value the parameter files give ``node_name``'s ``name`` (the last wins), or None.
+
+    Raises ValueError naming a file that is not valid YAML.
+    """
+    value = None
+    for path in params_files:
+        for section in _node_sections(node_name, _read_yaml(Path(path))):
+            parameters = section.get('ros__parameters') if isinstance(section, dict) else None
+            if isinstance(parameters, dict) and name in parameters:
+                value = parameters[name]
+    return value
+
+
+def model_is_given(synthesis: ChildSpec) -> bool:
+    """Return True when ``synthesis`` gets a non-empty model_path (override, else its files)."""
+    # The last -p override wins; graph_children puts --model's before --synth-param's.
+    overrides = [value for name, _, value in (o.partition(':=') for o in synthesis.overrides)
+                 if name == 'model_path']
+    if overrides:
+        return bool(overrides[-1])
+    return bool(configured_parameter(synthesis.node_name, 'model_path', synthesis.params_files))
 
 
 def check_override(text: str) -> str:
@@ -334,7 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='finger_synth_graph', description=__doc__.split('\n\n')[0].strip(),
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--model', help='model file for the synthesis node (model_path)')
+    parser.add_argument('--model', help='model file for the synthesis node (model_path; '
+                        'required unless --synth-param model_path:=FILE or a parameter file '
+                        'of --config-dir sets it)')
     parser.add_argument('--source', default='simulated',
                         help="bridge source (default 'simulated')")
     parser.add_argument('--duration', type=float, default=None,
@@ -357,9 +391,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Console script entry point."""
-    options = GraphOptions.from_args(build_parser().parse_args(argv))
+    parser = build_parser()
+    options = GraphOptions.from_args(parser.parse_args(argv))
     try:
         children = graph_children(options)
+        synthesis = next(child for child in children if child.name == 'synthesis')
+        if not model_is_given(synthesis):
+            parser.error('--model is required (the model file from finger_synth train; or '
+                         '--synth-param model_path:=FILE, or model_path in a --config-dir file)')
     except ValueError as error:
         print(f'finger_synth_graph: {error}', file=sys.stderr)
         return 2
