@@ -27,8 +27,12 @@ launch library runs them by hand (README, "Checking the launch files here").
 
 import argparse
 import ast
+import os
 from pathlib import Path
+import pty
 import re
+import subprocess
+import sys
 import xml.etree.ElementTree as ElementTree
 
 from finger_synth.commands import rviz_config
@@ -478,3 +482,34 @@ def test_the_readme_lists_every_argument_of_every_launch_file_and_no_other():
     for path in LAUNCH_FILES:
         declared = set(declared_args(ElementTree.parse(path).getroot()))
         assert rows[path.name] == declared, path.name
+
+
+def _rviz_config_process(out, stdout):
+    return subprocess.run([sys.executable, '-m', 'finger_synth', 'rviz-config', '--out', str(out)],
+                          stdout=stdout, stderr=subprocess.PIPE, cwd=REPO, timeout=60)
+
+
+def test_rviz_config_path_ends_in_a_newline_only_on_a_terminal(tmp_path):
+    out = tmp_path / 'hands.rviz'
+    piped = _rviz_config_process(out, subprocess.PIPE)
+    # What launch's $(command ...) gets, unstripped, and hands to rviz2 -d.
+    assert (piped.returncode, piped.stdout, piped.stderr) == (0, str(out).encode(), b'')
+    leader, follower = pty.openpty()
+    try:
+        terminal = _rviz_config_process(out, follower)
+        os.close(follower)
+        follower = None
+        assert terminal.returncode == 0, terminal.stderr
+        assert os.read(leader, 4096).decode() == f'{out}\r\n'
+    finally:
+        os.close(leader)
+        if follower is not None:
+            os.close(follower)
+
+
+def test_rviz_config_names_the_output_it_cannot_write(tmp_path):
+    out = tmp_path / 'missing' / 'x.rviz'
+    result = _rviz_config_process(out, subprocess.PIPE)
+    assert result.returncode == 1 and result.stdout == b''
+    assert result.stderr.decode() == \
+        f"rviz_config: [Errno 2] No such file or directory: '{out}'\n"

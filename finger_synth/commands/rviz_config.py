@@ -75,15 +75,24 @@ def add_arguments(parser):
 
 
 def run(args):
-    """Write the config, print its path (nothing else on stdout); return 0, or 1 on error."""
+    """
+    Write the config, print its path (nothing else on stdout); return 0, or 1 on error.
+
+    The path ends with a newline only on a terminal: launch's ``$(command ...)`` does not
+    strip its output, and ``rviz2 -d`` would be handed a path ending in a newline.
+    """
     template = args.template or default_template()
     out = args.out or Path(tempfile.gettempdir()) / (
         f'finger_synth_body_{args.body_id}_{os.getuid()}.rviz')
     try:
         text = rviz_config_for_body(template.read_text(), args.body_id)
-        out.write_text(text)
     except (OSError, ValueError) as error:
         print(f'rviz_config: {template}: {error}', file=sys.stderr)
         return 1
-    sys.stdout.write(str(out))
+    try:
+        out.write_text(text)
+    except OSError as error:  # its message names the path
+        print(f'rviz_config: {error}', file=sys.stderr)
+        return 1
+    sys.stdout.write(str(out) + ('\n' if sys.stdout.isatty() else ''))
     return 0
