@@ -99,10 +99,10 @@ def test_a_model_comes_from_model_an_override_or_a_parameter_file(tmp_path):
     assert model_is_given(_synthesis(synth_params=['model_path:=m.npz'], config_dir=config))
     assert not model_is_given(_synthesis(model='m.npz', synth_params=['model_path:='],
                                          config_dir=config))
-    (tmp_path / 'all.yaml').write_text("/**:\n  ros__parameters:\n    model_path: m.npz\n")
+    (tmp_path / 'all.yaml').write_text('/**:\n  ros__parameters:\n    model_path: m.npz\n')
     assert model_is_given(_synthesis(config_dir=str(tmp_path)))
-    (tmp_path / 'z.yaml').write_text("finger_synth_node:\n  ros__parameters:\n"
-                                     "    model_path: ''\n")
+    (tmp_path / 'z.yaml').write_text('finger_synth_node:\n  ros__parameters:\n'
+                                     '    model_path: ""\n')
     assert not model_is_given(_synthesis(config_dir=str(tmp_path)))
 
 

@@ -16,11 +16,12 @@
 replay: play a rosbag2 into the live graph where ``ros2 bag play`` is not installed.
 
 Usage: ``replay BAG [--rate 2.0] [--loop] [--start-offset 3.0] [--topics /tf ...]`` (all
-options: ``--help``) or ROS parameters (``--ros-args -p bag:=BAG -p rate:=2.0``). Messages are republished as
-the CDR bytes stored in the bag, with their recorded spacing divided by ``rate``; each topic
-is offered with the reliability and durability recorded in the bag (``/tf_static``
-transient-local, so late joiners still get it), ``/tf_static`` is published first even with
-a start offset, and ``/clock`` carries the bag time for nodes run with ``use_sim_time``.
+options: ``--help``) or ROS parameters (``--ros-args -p bag:=BAG -p rate:=2.0``). Messages
+are republished as the CDR bytes stored in the bag, with their recorded spacing divided by
+``rate``; each topic is offered with the reliability and durability recorded in the bag
+(``/tf_static`` transient-local, so late joiners still get it), ``/tf_static`` (when played)
+is published first even with a start offset, and ``/clock`` carries the bag time for nodes
+run with ``use_sim_time``.
 The timing decisions live in :mod:`finger_synth.bags.playback`.
 """
 

@@ -120,7 +120,7 @@ def node_help(name: str, parameters: dict) -> str:
             f'{parameter_table(parameters)}\n')
 
 
-def run_node(name: str, make_node: Callable[[], object], parameters: dict, args=None,
+def run_node(name: str, make_node: Callable[[], object], table: dict, args=None,
              run: Callable[[object, threading.Event], None] | None = None) -> int:
     """
     Initialise rclpy, build the node, run it until a stop signal, and shut down; return 0 or 1.
@@ -131,8 +131,8 @@ def run_node(name: str, make_node: Callable[[], object], parameters: dict, args=
         the node's name, for the start-up error message.
     make_node
         builds the node; raises :class:`StartupError` when it cannot start.
-    parameters
-        the node's ``{name: (default, description)}`` table, shown by ``--help``.
+    table
+        the node's parameters ``{name: (default, description)}``, shown by ``--help``.
     args
         command-line arguments for ``rclpy.init`` (None: ``sys.argv``).
     run
@@ -146,7 +146,7 @@ def run_node(name: str, make_node: Callable[[], object], parameters: dict, args=
 
     """
     if help_requested(sys.argv if args is None else args):
-        print(node_help(name, parameters), end='')
+        print(node_help(name, table), end='')
         return 0
     stop = threading.Event()
     phase = ['starting']
