@@ -98,13 +98,19 @@ def _stamp(message):
     return message.sec * 10**9 + message.nanosec
 
 
-def test_replay_with_offset_and_rate_delivers_the_bag_tail_with_clock(bag, context):
+def _play_to_the_end(bag, context, *options):
+    """Replay ``bag`` once while a listener records it; return the listener."""
     listener = _Listener(context)
-    process = _replay(bag, '--rate', '2.0', '--start-offset', '0.5')
+    process = _replay(bag, *options)
     listener.spin_until(lambda: process.poll() is not None, 30.0)
     listener.spin_until(lambda: False, 0.3)
     output = process.communicate()[0]
     assert process.returncode == 0, output
+    return listener
+
+
+def test_replay_with_offset_and_rate_delivers_the_bag_tail_with_clock(bag, context):
+    listener = _play_to_the_end(bag, context, '--rate', '2.0', '--start-offset', '0.5')
     expected = [m for m in read_bag(bag, ['/tf'])
                 if m.log_time_ns >= START + 500_000_000]
     first = -(-500_000_000 // PERIOD)  # first frame at or after the offset
@@ -166,13 +172,8 @@ def test_topics_the_bag_lacks_are_refused_naming_the_bag_topics(bag):
 
 
 def test_topics_without_tf_static_play_no_tf_static(bag, context):
-    listener = _Listener(context)
-    process = _replay(bag, '--rate', '2.0', '--topics', '/tf')
-    listener.spin_until(lambda: process.poll() is not None, 30.0)
-    listener.spin_until(lambda: False, 0.3)
-    output = process.communicate()[0]
-    assert process.returncode == 0, output
-    assert len(listener.tf) == N_FRAMES, output
+    listener = _play_to_the_end(bag, context, '--rate', '2.0', '--topics', '/tf')
+    assert len(listener.tf) == N_FRAMES
     assert listener.static == [] and listener.joints == []
 
 
