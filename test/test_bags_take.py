@@ -85,6 +85,7 @@ def test_tf_is_the_bridge_conversion_of_each_simulated_frame(recorded):
     assert isinstance(sensor, SensorSkeleton)
     messages = [m.decode() for m in read_bag(recorded.path, ['/tf'])]
     assert len(messages) == len(sensor)
+    assert list(read_bag(recorded.path, ['/no_such_topic'])) == []  # not the whole bag
     for i, message in enumerate(messages):
         expected = skeleton_transforms(sensor.frame(i), 'kinect_sensor')
         assert len(message.transforms) == len(expected)

@@ -340,6 +340,9 @@ def test_rviz_config_follows_the_body(tmp_path, capsys):
     # Only the path on stdout, nothing on stderr: launch's $(command) fails on stderr output.
     assert capsys.readouterr() == (str(out), '')
     assert '    TF Prefix: body_3\n' in out.read_text()
+    nested = tmp_path / 'new' / 'folder' / 'hands.rviz'  # its folder is made
+    assert rviz_config.run(parser.parse_args(['--body-id', '3', '--out', str(nested)])) == 0
+    assert capsys.readouterr().out == str(nested) and nested.read_text() == out.read_text()
     bad = tmp_path / 'bad.rviz'
     bad.write_text('Visualization Manager: {Displays: []}\n')
     assert rviz_config.run(parser.parse_args(['--template', str(bad), '--out',
@@ -508,8 +511,9 @@ def test_rviz_config_path_ends_in_a_newline_only_on_a_terminal(tmp_path):
 
 
 def test_rviz_config_names_the_output_it_cannot_write(tmp_path):
-    out = tmp_path / 'missing' / 'x.rviz'
-    result = _rviz_config_process(out, subprocess.PIPE)
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('a file where the folder would go')
+    result = _rviz_config_process(blocker / 'x.rviz', subprocess.PIPE)
     assert result.returncode == 1 and result.stdout == b''
     assert result.stderr.decode() == \
-        f"rviz_config: [Errno 2] No such file or directory: '{out}'\n"
+        f'rviz_config: error: {blocker}: exists and is not a folder\n'

@@ -111,7 +111,7 @@ def read_bag(path, topics=None):
     path
         bag directory.
     topics
-        optional iterable of topic names to keep.
+        optional iterable of topic names to keep (none of them in the bag: nothing).
 
     Raises
     ------
@@ -123,6 +123,8 @@ def read_bag(path, topics=None):
     try:
         wanted = None if topics is None else set(topics)
         connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        if wanted is not None and not connections:
+            return  # an empty list would mean every connection to the reader
         try:
             for connection, log_time_ns, data in reader.messages(connections=connections):
                 yield BagMessage(connection.topic, connection.msgtype, int(log_time_ns),

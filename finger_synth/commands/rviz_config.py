@@ -27,6 +27,8 @@ from pathlib import Path
 import sys
 import tempfile
 
+from finger_synth.commands.outputs import prepare_outputs
+
 HELP = "write the RViz config for one body's hands (RobotModel TF Prefix body_<id>)"
 ROBOT_MODEL_CLASS = 'rviz_default_plugins/RobotModel'
 
@@ -90,7 +92,11 @@ def run(args):
         print(f'rviz_config: {template}: {error}', file=sys.stderr)
         return 1
     try:
+        prepare_outputs(files=(out,))
         out.write_text(text)
+    except ValueError as error:  # a file in the way of its folder
+        print(f'rviz_config: error: {error}', file=sys.stderr)
+        return 1
     except OSError as error:  # its message names the path
         print(f'rviz_config: {error}', file=sys.stderr)
         return 1

@@ -360,7 +360,7 @@ def main(argv=None) -> int:
                      f'--warmup {args.warmup:g})')
     # Loopback only, and a domain of its own so that other graphs on the machine stay out.
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+    os.environ.setdefault('ROS_DOMAIN_ID', str(51 + os.getpid() % 51))  # as the demo's
     os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
     with tempfile.TemporaryDirectory() as scratch:
         model = args.model or synthetic_model(Path(scratch) / 'synthetic.npz')
