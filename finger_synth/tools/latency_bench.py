@@ -153,12 +153,14 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'fram
     with np.errstate(all='ignore'):
         for i, messages in enumerate(data):
             if i == warm:
-                start = time.process_time()
+                # This thread's CPU only: the bench's DDS threads (and a previous run's spin
+                # thread, while it winds down) would count in process_time.
+                start = time.thread_time()
                 answered = 0
             for raw in messages:
                 answered += len(synthesizer.process(read_tf(raw),
                                                     _BASE_NS + i * period_ns).results)
-    return (time.process_time() - start) * 1e3 / max(answered, 1)
+    return (time.thread_time() - start) * 1e3 / max(answered, 1)
 
 
 class Probe:
