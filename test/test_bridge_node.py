@@ -133,10 +133,17 @@ def test_file_source_publishes_tf_tracking_markers_and_static_mounts(tmp_path):
         assert len(first.transforms) == 2 * (N_JOINTS - 1)
         assert {t.child_frame_id.rpartition('_')[2] for t in first.transforms} == {'1', '2'}
         assert 'foot_right_1' not in graph.children(1) and 'wrist_right_2' in graph.children(2)
-        # The sensor clock keeps the file's spacing (30 Hz) on ROS time.
+        # The sensor clock keeps the file's spacing (30 Hz) on ROS time, but where its first
+        # second settles a late anchor on an earlier arrival (SensorClock): then a stamp
+        # comes more than a millisecond early, never late.
         body1 = [stamp_s(m.transforms[0].header.stamp) for m in graph.tf
                  if m.transforms[0].child_frame_id.endswith('_1')]
-        np.testing.assert_allclose(np.diff(body1), 1 / 30, atol=1e-6)
+        spacing = np.diff(body1)
+        # The file keeps microseconds: rounded times (and a loop's restart) differ from 1/30
+        # by a microsecond or two.
+        exact = np.abs(spacing - 1 / 30) < 5e-6
+        assert exact.sum() >= len(spacing) - 3, spacing
+        assert np.all((spacing[~exact] < 1 / 30 - 1e-3) & (spacing[~exact] > 0)), spacing
         assert abs(body1[0] - time.time()) < 30.0
         # Tracking stays one message per body, stamped as the TF of its sensor frame.
         assert [m.status[0].name for m in graph.tracking[:2]] == ['body_1', 'body_2']

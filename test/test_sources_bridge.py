@@ -52,6 +52,8 @@ def test_sensor_clock_anchor_settles_on_the_earliest_arrival():
     assert clock.stamp(0.0, 100.020) == 100.020
     assert clock.stamp(0.1, 100.101) == pytest.approx(100.101)
     assert clock.stamp(0.2, 100.250) == pytest.approx(100.201)  # late frame: spacing kept
+    # Less than a millisecond earlier: jitter, the spacing stays exact.
+    assert clock.stamp(0.3, 100.3007) == pytest.approx(100.301)
     # Past the settling window the anchor holds, even for an earlier arrival.
     assert clock.stamp(1.2, 101.1005) == pytest.approx(101.201)
     assert clock.anchors == 1

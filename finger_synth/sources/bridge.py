@@ -191,15 +191,20 @@ def listening_address(source, kind: str):
     return f' on {host}:{port}', host != LOOPBACK
 
 
+SETTLE_STEP_S = 0.001  # an earlier arrival lowers a settling anchor when by more than this
+
+
 class SensorClock:
     """
     Map a source's own clock onto ROS time, keeping its frame spacing.
 
     The anchor is the offset ``now - sensor_time`` of the earliest-arriving frame of the first
-    ``settle`` seconds after it is set: a first frame that happened to arrive late (a busy
-    machine, a timer starting up) would otherwise stamp every later frame that much late.
-    Lowering the offset to a frame's own receipt keeps stamps increasing, since every earlier
-    stamp is at most its own receipt time.
+    ``settle`` seconds after it is set, where that frame came more than
+    :data:`SETTLE_STEP_S` earlier than the anchor said: a first frame that happened to arrive
+    late (a busy machine, a timer starting up) would otherwise stamp every later frame that
+    much late, while arrival jitter of microseconds leaves the spacing exact. Lowering the
+    offset to a frame's own receipt keeps stamps increasing, since every earlier stamp is at
+    most its own receipt time.
 
     Parameters
     ----------
@@ -227,8 +232,9 @@ class SensorClock:
             self.offset = now - sensor_time
             self.anchored_at = sensor_time
             self.anchors += 1
-        elif sensor_time - self.anchored_at <= self.settle:
-            self.offset = min(self.offset, now - sensor_time)
+        elif (sensor_time - self.anchored_at <= self.settle
+                and now - sensor_time < self.offset - SETTLE_STEP_S):
+            self.offset = now - sensor_time
         self.last = sensor_time
         return sensor_time + self.offset
 
