@@ -35,12 +35,12 @@ body_k/lh_mount`` and ``<prefix>wrist_right_k -> body_k/rh_mount`` (identity; se
 urdf/hands.urdf).
 
 Stamps (``time_mode``): ``sensor`` keeps the source's own clock, anchored to ROS time at the
-first frame (lowered onto a frame more than 1 ms earlier in the first second) and re-anchored
-when it runs backwards or drifts more than ``max_clock_offset`` from now(); sources with no clock (osc, json_stream messages without ``t``) are stamped with
-now() on receipt, and azure_kinect keeps the driver's stamps; ``receipt`` stamps everything
-with now(). Every decision (parameters, source, stamps, grouping per sensor frame, bodies held
-and freed) lives in :mod:`finger_synth.sources.bridge`, the layout in
-:mod:`finger_synth.sensor.tf_layout`; this node only converts to messages and publishes. Bad
+first frame (lowered onto one more than 1 ms earlier in the first second), re-anchored when
+it runs backwards or drifts over ``max_clock_offset`` from now(); clockless sources (osc,
+json_stream without ``t``) are stamped with now() on receipt, and azure_kinect keeps the
+driver's stamps; ``receipt`` stamps everything with now(). Every decision (parameters,
+source, stamps, grouping per sensor frame, bodies held and freed) is in sources.bridge, the
+layout in :mod:`finger_synth.sensor.tf_layout`; this node converts and publishes. Bad
 input is dropped with a throttled warning; the node exits with code 1 only when its source
 cannot start (bad parameter, unreadable file, port in use).
 """
