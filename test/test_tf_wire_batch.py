@@ -16,7 +16,7 @@
 The layout shortcut of the TF path gives the frames the transform-by-transform path gives.
 
 Messages are serialised by rclpy from the bridge's own conversion; each stream goes through
-two assemblers, one fed :func:`parse_tf_batch` (the node's path, arrays and cached layouts)
+two assemblers, one fed :func:`read_transforms` (the node's path, arrays and cached layouts)
 and one fed the same transforms as a plain list (the general path), and every frame they hand
 on must be equal to the bit, whole bodies, split bodies, stray and duplicate joints alike.
 """
@@ -33,7 +33,7 @@ from finger_synth.nodes.tf_cdr import ns_to_stamp  # noqa: E402
 from finger_synth.sensor.tf_layout import skeleton_transforms  # noqa: E402
 from finger_synth.synthesis.gathering import FrameAssembler  # noqa: E402
 from finger_synth.synthesis.synthesizer import required_tf_joints  # noqa: E402
-from finger_synth.synthesis.tf_wire import parse_tf_batch  # noqa: E402
+from finger_synth.synthesis.tf_wire import read_transforms  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
@@ -75,7 +75,7 @@ def run_both(messages, **assembler_options):
     shortcut._assemble = lambda *args: long_way.append(args[0]) or assemble(*args)
     handed_on = 0
     for k, raw in enumerate(messages):
-        batch = parse_tf_batch(raw)
+        batch = read_transforms(raw)
         got = shortcut.add(batch, k)
         want = general.add(list(batch), k)
         assert_same_frames(got, want)
@@ -125,13 +125,13 @@ def test_split_stray_and_duplicate_joints_come_out_as_the_general_path_gives_the
 
 def test_layouts_are_reused_only_for_the_same_names():
     frame = waving_frames(2, body_id=1)
-    a = parse_tf_batch(serialised(body_transforms(frame[0], 0)))
-    b = parse_tf_batch(serialised(body_transforms(frame[1], PERIOD_NS)))
+    a = read_transforms(serialised(body_transforms(frame[0], 0)))
+    b = read_transforms(serialised(body_transforms(frame[1], PERIOD_NS)))
     assert a.layout is b.layout and b.stamps_ns[0] == PERIOD_NS
     assert not np.array_equal(a.values, b.values)
     # Same length, one name different: another layout, and the name read as it is.
     other = [(p, c.replace('_1', '_7'), tr, q, s) for p, c, tr, q, s in
              body_transforms(frame[1], PERIOD_NS)]
-    c = parse_tf_batch(serialised(other))
+    c = read_transforms(serialised(other))
     assert c.layout is not b.layout and c.layout.children[0].endswith('_7')
     np.testing.assert_array_equal(c.values, b.values)

@@ -21,7 +21,7 @@ fast CDR reader) and falls back to rclpy's deserialisation for anything that rea
 """
 
 from finger_synth.synthesis.gathering import StampedTransform
-from finger_synth.synthesis.tf_wire import parse_tf_batch
+from finger_synth.synthesis.tf_wire import read_transforms
 import numpy as np
 from rclpy.serialization import deserialize_message
 from tf2_msgs.msg import TFMessage
@@ -51,8 +51,8 @@ def transforms_from_message(msg: TFMessage) -> list:
 
 
 def read_tf(data: bytes):
-    """Return the transforms of a serialised TFMessage: a TransformBatch, else rclpy's list."""
+    """Return the transforms of a serialised TFMessage (tf_wire.read_transforms, else rclpy)."""
     try:
-        return parse_tf_batch(data)
+        return read_transforms(data)
     except ValueError:
         return transforms_from_message(deserialize_message(data, TFMessage))

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Read a serialised tf2_msgs/TFMessage (its CDR bytes) straight into a TransformBatch.
+Read a serialised tf2_msgs/TFMessage (its CDR bytes) straight into the core's transforms.
 
 rclpy's generic deserialisation builds a Python object per field (about a millisecond for the
 25 transforms of one body on this machine), as much as a hand's estimator step. The node
@@ -30,7 +30,7 @@ including the NUL, bytes, NUL), then 7 float64 (translation x y z, rotation x y 
 to 8.
 
 A publisher sends the same frame names in the same order message after message, and in CDR
-the names and the count fix where every stamp and number lies. :func:`parse_tf_batch`
+the names and the count fix where every stamp and number lies. :func:`read_transforms`
 therefore remembers the layouts it has read (a bounded table): a message of a known length
 whose count, string lengths and name bytes equal a layout's is read with two array gathers,
 and gets that layout's :class:`~finger_synth.synthesis.gathering.TransformLayout` object, so
@@ -41,7 +41,8 @@ from collections import OrderedDict
 import struct
 from typing import NamedTuple
 
-from finger_synth.synthesis.gathering import TransformBatch, TransformLayout
+from finger_synth.synthesis.gathering import (StampedTransform, TransformBatch,
+                                              TransformLayout)
 import numpy as np
 
 CDR_LE = b'\x00\x01'
@@ -77,6 +78,57 @@ def _string(data: bytes, offset: int) -> tuple[str, int, int]:
     return name, end, start
 
 
+class _Walk(NamedTuple):
+    """Where the parts of one message lie (byte offsets), and its frame names."""
+
+    parents: list
+    children: list
+    stamp_at: list  # offset of each transform's sec (nanosec follows)
+    values_at: list  # offset of each transform's 7 float64s
+    fixed: list  # ranges of the encapsulation, the count, and each string's length and bytes
+
+
+def _walk(data: bytes) -> _Walk:
+    """Read a message's structure transform by transform (ValueError if malformed)."""
+    if len(data) < _HEADER + 4 or data[:2] != CDR_LE:
+        raise ValueError('TFMessage: not little-endian plain CDR')
+    try:
+        (count,) = _UINT32.unpack_from(data, _HEADER)
+        if count > (len(data) - _HEADER - 4) // _MIN_TRANSFORM:
+            raise ValueError(f'TFMessage: {count} transforms cannot fit in {len(data)} bytes')
+        offset = _HEADER + 4
+        walk = _Walk([], [], [], [], [range(0, 2), range(_HEADER, offset)])
+        for _ in range(count):
+            offset += -(offset - _HEADER) % 4
+            _STAMP.unpack_from(data, offset)
+            walk.stamp_at.append(offset)
+            parent, offset, start = _string(data, offset + 8)
+            walk.fixed.append(range(start, offset))
+            child, offset, start = _string(data, offset)
+            walk.fixed.append(range(start, offset))
+            offset += -(offset - _HEADER) % 8
+            _DOUBLES.unpack_from(data, offset)
+            walk.values_at.append(offset)
+            offset += 56
+            walk.parents.append(parent)
+            walk.children.append(child)
+    except struct.error as error:
+        raise ValueError(f'TFMessage: truncated ({error})') from None
+    except UnicodeDecodeError as error:
+        raise ValueError(f'TFMessage: frame name is not UTF-8 ({error})') from None
+    return walk
+
+
+def _transforms(data: bytes, walk: _Walk) -> list:
+    """Return the walked message's transforms as StampedTransform (one array per message)."""
+    stamps = [_STAMP.unpack_from(data, at) for at in walk.stamp_at]
+    rows = np.array([_DOUBLES.unpack_from(data, at) for at in walk.values_at],
+                    dtype=float).reshape(len(stamps), 7)
+    return [StampedTransform(sec * 1_000_000_000 + nanosec, parent, child, row[:3], row[3:])
+            for (sec, nanosec), parent, child, row in zip(stamps, walk.parents, walk.children,
+                                                          rows)]
+
+
 class _WireLayout(NamedTuple):
     """Where a message's fixed bytes, stamps and numbers lie, for messages of its names."""
 
@@ -87,41 +139,13 @@ class _WireLayout(NamedTuple):
     value_words: np.ndarray  # (n, 7) (offset - 4) / 8 of each transform's float64s
 
 
-def _read_layout(data: bytes) -> _WireLayout:
-    """Read a message transform by transform; return its layout (ValueError if malformed)."""
-    if len(data) < _HEADER + 4 or data[:2] != CDR_LE:
-        raise ValueError('TFMessage: not little-endian plain CDR')
-    try:
-        (count,) = _UINT32.unpack_from(data, _HEADER)
-        if count > (len(data) - _HEADER - 4) // _MIN_TRANSFORM:
-            raise ValueError(f'TFMessage: {count} transforms cannot fit in {len(data)} bytes')
-        offset = _HEADER + 4
-        fixed = [range(0, 2), range(_HEADER, offset)]
-        parents, children, stamp_at, values_at = [], [], [], []
-        for _ in range(count):
-            offset += -(offset - _HEADER) % 4
-            _STAMP.unpack_from(data, offset)
-            stamp_at.append(offset)
-            parent, offset, start = _string(data, offset + 8)
-            fixed.append(range(start, offset))
-            child, offset, start = _string(data, offset)
-            fixed.append(range(start, offset))
-            offset += -(offset - _HEADER) % 8
-            _DOUBLES.unpack_from(data, offset)
-            values_at.append(offset)
-            offset += 56
-            parents.append(parent)
-            children.append(child)
-    except struct.error as error:
-        raise ValueError(f'TFMessage: truncated ({error})') from None
-    except UnicodeDecodeError as error:
-        raise ValueError(f'TFMessage: frame name is not UTF-8 ({error})') from None
-    fixed_index = np.fromiter((i for r in fixed for i in r), dtype=np.intp)
+def _wire_layout(data: bytes, walk: _Walk) -> _WireLayout:
+    fixed_index = np.fromiter((i for r in walk.fixed for i in r), dtype=np.intp)
     return _WireLayout(
-        TransformLayout(tuple(parents), tuple(children)), fixed_index,
+        TransformLayout(tuple(walk.parents), tuple(walk.children)), fixed_index,
         np.frombuffer(data, dtype=np.uint8)[fixed_index].copy(),
-        np.array(stamp_at, dtype=np.intp) // 4,
-        (np.array(values_at, dtype=np.intp)[:, None] - _HEADER) // 8 + np.arange(7))
+        np.array(walk.stamp_at, dtype=np.intp) // 4,
+        (np.array(walk.values_at, dtype=np.intp)[:, None] - _HEADER) // 8 + np.arange(7))
 
 
 def _matches(layout: _WireLayout, data: bytes) -> bool:
@@ -133,28 +157,39 @@ def _matches(layout: _WireLayout, data: bytes) -> bool:
 # of made-up names only evicts.
 _LAYOUTS: OrderedDict = OrderedDict()
 _MAX_LAYOUTS = 32
+# Fewer transforms than this are read directly, never remembered: for a message of one joint
+# (a publisher sending a joint per message) the direct read takes 9 us, an array gather 14.
+MIN_REMEMBERED = 3
 
 
-def parse_tf_batch(data: bytes) -> TransformBatch:
+def _remember(data: bytes, walk: _Walk) -> _WireLayout:
+    layout = _wire_layout(data, walk)
+    _LAYOUTS.setdefault(len(data), []).append(layout)
+    if sum(len(v) for v in _LAYOUTS.values()) > _MAX_LAYOUTS:
+        oldest = next(iter(_LAYOUTS))
+        _LAYOUTS[oldest].pop(0)
+        if not _LAYOUTS[oldest]:
+            del _LAYOUTS[oldest]
+    return layout
+
+
+def read_transforms(data: bytes):
     """
-    Return the transforms of one serialised TFMessage as a TransformBatch (stamps in ns).
+    Return the transforms of one serialised TFMessage, in the cheaper form for its size.
 
-    Raises ValueError for anything that is not a little-endian CDR TFMessage.
+    A TransformBatch (stamps in ns, arrays, the layout's TransformLayout) for a message of at
+    least :data:`MIN_REMEMBERED` transforms, read with two gathers once its layout is known; a
+    list of StampedTransform for a smaller one. Raises ValueError for anything that is not a
+    little-endian CDR TFMessage.
     """
     data = bytes(data)
     layout = next((w for w in _LAYOUTS.get(len(data), ()) if _matches(w, data)), None)
     if layout is None:
-        layout = _read_layout(data)
-        _LAYOUTS.setdefault(len(data), []).append(layout)
-        if sum(len(v) for v in _LAYOUTS.values()) > _MAX_LAYOUTS:
-            oldest = next(iter(_LAYOUTS))
-            _LAYOUTS[oldest].pop(0)
-            if not _LAYOUTS[oldest]:
-                del _LAYOUTS[oldest]
+        walk = _walk(data)
+        if len(walk.children) < MIN_REMEMBERED:
+            return _transforms(data, walk)
+        layout = _remember(data, walk)
     _LAYOUTS.move_to_end(len(data))
-    n = len(layout.names.children)
-    if n == 0:
-        return TransformBatch(np.zeros(0, dtype=np.int64), np.zeros((0, 7)), layout.names)
     words = np.frombuffer(data, dtype='<u4', count=len(data) // 4)
     sec = words[layout.stamp_words].view('<i4').astype(np.int64)
     nanosec = words[layout.stamp_words + 1].astype(np.int64)
@@ -169,4 +204,4 @@ def parse_tf_message(data: bytes) -> list:
 
     Raises ValueError for anything that is not a little-endian CDR TFMessage.
     """
-    return list(parse_tf_batch(data))
+    return list(read_transforms(data))
