@@ -217,19 +217,10 @@ class FrameAssembler:
                 return ready
         groups: dict[tuple[int, int], dict[str, StampedTransform]] = {}
         for transform in transforms:
-            parsed = parse_body_frame(transform.child, self.prefix)
-            if parsed is None:
-                continue
-            joint, body_id = parsed
-            if self.body_ids and body_id not in self.body_ids:
-                continue
-            if transform.parent != self.sensor_frame:
-                # A joint frame under another parent: not this bridge's layout (or a wrong
-                # sensor_frame parameter). Counted so that the caller can say so.
-                self.foreign_parents[transform.parent] = \
-                    self.foreign_parents.get(transform.parent, 0) + 1
-                continue
-            groups.setdefault((body_id, int(transform.stamp_ns)), {})[joint] = transform
+            parsed = self._body_joint(transform.parent, transform.child, self.foreign_parents)
+            if parsed is not None:
+                joint, body_id = parsed
+                groups.setdefault((body_id, int(transform.stamp_ns)), {})[joint] = transform
         ready = []
         for (body_id, stamp_ns), joints in groups.items():
             completed = self._completed.get(body_id)
@@ -247,8 +238,7 @@ class FrameAssembler:
             pending[1].update(joints)
             if self.required_joints <= pending[1].keys():
                 ready.append(self._assemble(body_id, *self._pending.pop(body_id)))
-                self._last_joint_ns.pop(body_id, None)
-                self._completed[body_id] = (stamp_ns, set(pending[1]))
+                self._handed_on_complete(body_id, stamp_ns, pending[1])
             else:
                 self._last_joint_ns[body_id] = int(receive_ns)
         return ready
@@ -278,9 +268,29 @@ class FrameAssembler:
                                             stamp_ns * 1e-9)
             ready.append(AssembledFrame(body_id=body.body_id, stamp_ns=stamp_ns, frame=frame,
                                         complete=True, joints=body.joints))
-            self._last_joint_ns.pop(body.body_id, None)
-            self._completed[body.body_id] = (stamp_ns, set(body.joints))
+            self._handed_on_complete(body.body_id, stamp_ns, body.joints)
         return ready
+
+    def _body_joint(self, parent: str, child: str, foreign: dict) -> tuple[str, int] | None:
+        """
+        Return (snake joint, body id) of a transform this assembler follows, else None.
+
+        A joint frame of a followed body under another parent than ``sensor_frame`` (not this
+        bridge's layout, or a wrong sensor_frame parameter) is counted in ``foreign`` so that
+        the caller can say so.
+        """
+        parsed = parse_body_frame(child, self.prefix)
+        if parsed is None or (self.body_ids and parsed[1] not in self.body_ids):
+            return None
+        if parent != self.sensor_frame:
+            foreign[parent] = foreign.get(parent, 0) + 1
+            return None
+        return parsed
+
+    def _handed_on_complete(self, body_id: int, stamp_ns: int, joints) -> None:
+        """Remember a frame handed on complete, for the joints that may follow it."""
+        self._last_joint_ns.pop(body_id, None)
+        self._completed[body_id] = (stamp_ns, set(joints))
 
     def _plan(self, layout: TransformLayout) -> _LayoutPlan:
         plan = self._plans.get(layout)
@@ -291,11 +301,8 @@ class FrameAssembler:
         foreign: dict[str, int] = {}
         duplicate = False
         for row, (parent, child) in enumerate(zip(layout.parents, layout.children)):
-            parsed = parse_body_frame(child, self.prefix)
-            if parsed is None or (self.body_ids and parsed[1] not in self.body_ids):
-                continue
-            if parent != self.sensor_frame:
-                foreign[parent] = foreign.get(parent, 0) + 1
+            parsed = self._body_joint(parent, child, foreign)
+            if parsed is None:
                 continue
             joints = rows.setdefault(parsed[1], {})
             duplicate |= parsed[0] in joints
