@@ -129,6 +129,15 @@ def _tf_messages(frames, stamp_ns, layout='frame'):
     return out
 
 
+def _bench_messages(n_bodies: int, n_frames: int, layout: str, start_ns: int = 0,
+                    period_ns: int = 0) -> list:
+    """Per frame, the TFMessages of the bench's bodies (waving, side by side) in ``layout``."""
+    frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
+              for b in range(n_bodies)]
+    return [_tf_messages([body[i] for body in frames], start_ns + i * period_ns, layout)
+            for i in range(n_frames)]
+
+
 def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'frame') -> float:
     """
     CPU ms per body-frame of the node's TF path without DDS, on the bench's own messages.
@@ -142,12 +151,9 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'fram
     values['model_path'] = str(model_path)
     synthesizer, _ = synthesizer_from_parameters(values,
                                                  resolve_package_uri(values['urdf_path']))
-    frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
-              for b in range(n_bodies)]
     period_ns = int(round(1e9 / RATE))
-    data = [[bytes(serialize_message(m)) for m in
-             _tf_messages([body[i] for body in frames], _BASE_NS + i * period_ns, layout)]
-            for i in range(n_frames)]
+    data = [[bytes(serialize_message(m)) for m in messages]
+            for messages in _bench_messages(n_bodies, n_frames, layout, _BASE_NS, period_ns)]
     warm = n_frames // 10
     answered = 0
     with np.errstate(all='ignore'):
@@ -181,11 +187,8 @@ class Probe:
         self.node.create_subscription(DiagnosticArray, '/finger_synth/status',
                                       self._on_status, 100)
         n_frames = int(RATE * (seconds + 4.0))
-        frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
-                  for b in range(n_bodies)]
         # Built before the run, so that this process spends the run publishing and timing.
-        self.messages = [_tf_messages([body[i] for body in frames], 0, layout)
-                         for i in range(n_frames)]
+        self.messages = _bench_messages(n_bodies, n_frames, layout)
 
     def _on_state(self, msg):
         now = time.time_ns()
