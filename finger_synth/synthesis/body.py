@@ -257,18 +257,10 @@ class BodySynthesizer:
         """Names of this body's JointState (left hand first, then right)."""
         return list(self._names)
 
-    def process(self, frame: AssembledFrame, receive_ns: int
-                ) -> tuple[BodyResult | None, list]:
-        """Check the frame's stamp and run it; returns (result or None if dropped, notices)."""
-        started, notices = self.begin(frame, receive_ns)
-        if started is None:
-            return None, notices
-        return self.finish(started, notices)
-
     def begin(self, frame: AssembledFrame, receive_ns: int
               ) -> tuple['StartedFrame | None', list]:
         """
-        First half of :meth:`process`: stamp checks, resets and the hand features.
+        First half of a frame (then :meth:`finish`): stamp checks, resets, the hand features.
 
         Returns (the frame to :meth:`finish`, or None when it is dropped, notices so far).
         """
