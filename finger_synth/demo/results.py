@@ -33,11 +33,10 @@ import dataclasses
 from finger_synth.demo.held_out import (align_outputs, latency_ms, offline_synthesis,
                                         TAKE_BODY)
 from finger_synth.evaluation.baselines import MeanPoseBaseline
-from finger_synth.evaluation.protocol import engagement_streams
+from finger_synth.evaluation.protocol import hand_vote_scale
 from finger_synth.evaluation.scoring import (decide_class, error_summary_deg,
                                              estimation_rate, gestures_from_frame_labels,
-                                             hand_engagement, label_weights,
-                                             per_frame_error_deg)
+                                             label_weights, per_frame_error_deg)
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.motion.sides import SIDES
 import numpy as np
@@ -245,14 +244,12 @@ def _engagement(take, held_out, k_total, gestures, rest_wrist):
     if rest_wrist is None or held_out.sensor is None:
         return {side: np.ones(k_total) for side in SIDES}
     delivered = np.searchsorted(np.asarray(take.skeleton.times), held_out.sensor.times)
+    inside = delivered < k_total
     scale = {}
     for side in SIDES:
-        distance, speed = engagement_streams(held_out.sensor, side, rest_wrist)
-        per_take = np.zeros(k_total)
-        inside = delivered < k_total
-        per_take[delivered[inside]] = hand_engagement(distance, speed, delivered,
-                                                      gestures)[inside]
-        scale[side] = per_take
+        scale[side] = np.zeros(k_total)
+        scale[side][delivered[inside]] = hand_vote_scale(held_out.sensor, delivered, gestures,
+                                                         side, rest_wrist)[inside]
     return scale
 
 

@@ -84,9 +84,8 @@ class HeldOutTake:
         """Return this hand's vote scale (T',) (see :func:`engagement_streams`)."""
         key = (side, tuple(np.asarray(rest_wrist[side], float).tolist()))
         if key not in self._engagement:
-            distance, speed = engagement_streams(self.sensor, side, rest_wrist)
-            self._engagement[key] = scoring.hand_engagement(distance, speed, self.frame_index,
-                                                            self.gestures)
+            self._engagement[key] = hand_vote_scale(self.sensor, self.frame_index,
+                                                    self.gestures, side, rest_wrist)
         return self._engagement[key]
 
     def truth(self, side):
@@ -96,6 +95,18 @@ class HeldOutTake:
 
 ENGAGEMENT_GROUPS = ('distance', 'wrist_velocity')
 HAND_VOTES = ('engagement', 'sum')
+
+
+def hand_vote_scale(sensor, frame_index, gestures, side, rest_wrist):
+    """
+    Return a hand's vote scale (T',) on the delivered frames: the evaluation's decision rule.
+
+    ``sensor`` is the SensorSkeleton as delivered (T' frames), ``frame_index`` (T',) the
+    take's frame number of each, ``gestures`` the take's labelled gestures; see
+    :func:`engagement_streams` and :func:`~finger_synth.evaluation.scoring.hand_engagement`.
+    """
+    distance, speed = engagement_streams(sensor, side, rest_wrist)
+    return scoring.hand_engagement(distance, speed, frame_index, gestures)
 
 
 def engagement_streams(sensor, side, rest_wrist):
