@@ -15,8 +15,8 @@
 """
 The layers of DESIGN.md hold: who may import whom inside the package, and rclpy only in nodes.
 
-The table is written out here (the suite does not read ../shared): a change to the design is
-a change to this test.
+The table is written out here (the suite reads no file outside the repository): a change to
+the design is a change to this test.
 """
 
 import ast
