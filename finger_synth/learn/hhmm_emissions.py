@@ -24,9 +24,12 @@ Cost per frame when every state carries mass: ``'tied_phase'`` whitens h once pe
 ``|W h - W mu_j|^2 = |W h|^2 - 2 (W mu_j).(W h) + |W mu_j|^2`` with the whitened means
 precomputed: one (S, H) matrix-vector product per frame ('tied_phase': one per phase block
 when the sub-models are sorted by phase, see ``HierarchicalHMM.sorted_by_phase``); ``'diag'``
-is one (S, 2H) product; ``'full'`` needs one H x H product per state (S H^2 multiply-adds,
-done as one (S H, H) matrix-vector product), about H times the others (measured: 2.1 against
-0.25 ms per frame at 10,240 states, all active).
+is one (S, 2H) product; ``'full'`` expands the quadratic form the same way with each state's
+precision ``P_j = W_j^T W_j``: ``x^T P_j x`` is the dot of P_j's upper triangle (off-diagonal
+terms doubled) with the products ``x_a x_b``, so one frame is one (S, H (H + 1) / 2 + H)
+matrix-vector product. That reads about half the bytes of whitening every state (S H^2), and
+the product is memory-bound: the factors are megabytes that other work evicts between frames
+(measured, default-corpus model, 895 states, 6 hands of one frame: 0.19 against 0.35 ms).
 """
 
 from finger_synth.learn.gaussian import cholesky_whitening, LOG_2PI
@@ -76,27 +79,23 @@ class HandEmissions:
         self._hand_centre = self._hand_means.mean(axis=0)
         ctype = covariance_type
         cov = hand_covariances
+        if ctype == 'full':
+            whitening, half_log_det = cholesky_whitening(cov)
+            self._quadratic_form(whitening, self._hand_means - self._hand_centre,
+                                 half_log_det)
+            return
         if ctype == 'diag':
             self._inv_std = 1.0 / np.sqrt(cov)
             half_log_det = 0.5 * np.log(cov).sum(axis=1)
         else:
             self._whitening, half_log_det = cholesky_whitening(cov)
             self._whitening_rows = self._whitening.reshape(-1, n_hand)
-            if ctype == 'tied':
-                owner = state_submodel
-            elif ctype == 'tied_phase':
-                owner = state_phase
-            if ctype == 'full':
-                # W_j (mu_j - c) per state: the all-state emissions become one (S H, H)
-                # matrix-vector product minus this, instead of a batched product per state.
-                self._white_means = np.einsum('sij,sj->si', self._whitening,
-                                              self._hand_means - self._hand_centre)
-            else:
-                # Means whitened about one centre: |W (h - c) - W (mu - c)|^2 keeps its
-                # precision when the features carry a large common offset.
-                self._white_means = np.einsum('sij,sj->si', self._whitening[owner],
-                                              self._hand_means - self._hand_centre)
-                half_log_det = half_log_det[owner]
+            owner = state_submodel if ctype == 'tied' else state_phase
+            # Means whitened about one centre: |W (h - c) - W (mu - c)|^2 keeps its
+            # precision when the features carry a large common offset.
+            self._white_means = np.einsum('sij,sj->si', self._whitening[owner],
+                                          self._hand_means - self._hand_centre)
+            half_log_det = half_log_det[owner]
         self._log_norm = np.ascontiguousarray(-half_log_det - 0.5 * n_hand * LOG_2PI)
         if ctype in ('tied', 'tied_phase'):
             # Expanded square |v - m_j|^2 = |v|^2 - 2 m_j.v + |m_j|^2: one matrix-vector
@@ -112,6 +111,31 @@ class HandEmissions:
                 np.concatenate([centred * precision, -0.5 * precision], axis=1))
             self._emission_const = self._log_norm - 0.5 * np.einsum(
                 'sh,sh->s', centred * centred, precision)
+
+    def _quadratic_form(self, whitening, centred_means, half_log_det):
+        """
+        Precompute the expanded full-covariance log-densities (see the module docstring).
+
+        ``log N(h) = const_j + (P_j m_j).x - 0.5 sum_{a <= b} k_ab P_j,ab x_a x_b`` with
+        ``x = h - c``, ``m_j = mu_j - c`` about the common centre c (so the terms stay near
+        the size of the result) and ``k_ab`` 1 on the diagonal, 2 above it; ``whitening``
+        (S, H, H) and ``half_log_det`` (S,) from :func:`cholesky_whitening`.
+        """
+        n_hand = whitening.shape[-1]
+        precision = np.einsum('sji,sjk->sik', whitening, whitening)
+        self._upper = np.triu_indices(n_hand)
+        doubled = np.where(self._upper[0] == self._upper[1], 1.0, 2.0)
+        linear = np.einsum('sij,sj->si', precision, centred_means)
+        self._quadratic_design = np.ascontiguousarray(np.concatenate(
+            [-0.5 * doubled * precision[:, self._upper[0], self._upper[1]], linear], axis=1))
+        self._log_norm = np.ascontiguousarray(-half_log_det - 0.5 * n_hand * LOG_2PI)
+        self._emission_const = self._log_norm - 0.5 * np.einsum(
+            'sh,sh->s', centred_means, linear)
+
+    def _quadratic_terms(self, centred):
+        """[x_a x_b for a <= b, x]: (..., H (H + 1) / 2 + H) of (..., H) ``centred``."""
+        rows, cols = self._upper
+        return np.concatenate([centred[..., rows] * centred[..., cols], centred], axis=-1)
 
     def some_states(self, h, states):
         """
@@ -135,8 +159,9 @@ class HandEmissions:
             white = h - np.take(self._hand_means, states, axis=0)
             white *= np.take(self._inv_std, states, axis=0)
         elif ctype == 'full':
-            white = np.einsum('nij,nj->ni', np.take(self._whitening, states, axis=0),
-                              h - np.take(self._hand_means, states, axis=0))
+            return np.take(self._quadratic_design, states, axis=0) @ \
+                self._quadratic_terms(h - self._hand_centre) + \
+                np.take(self._emission_const, states)
         elif ctype == 'tied':
             owner = np.take(self.state_submodel, states)
             needed = np.zeros(self.n_submodels, dtype=bool)
@@ -163,23 +188,22 @@ class HandEmissions:
         Hand log-densities of all S states at once (see :meth:`some_states`).
 
         ``h`` (H,) gives (S,); (B, H), B frames (hands of several bodies), gives (B, S), for
-        'full' as one (S H, H) x (H, B) product that reads the whitening factors once for all
-        B (they are megabytes, and the product is memory-bound); equal to B single calls to
+        'full' as one (B, H (H + 1) / 2 + H) x (., S) product that reads the factors once for
+        all B (they are megabytes, and the product is memory-bound); equal to B single calls to
         rounding (summation order), and a single (1, H) row is exactly the single call.
 
         Cost per frame: 'tied_phase' five H x H whitenings plus one (S, H) matrix-vector
         product (split per phase when the sub-models are sorted by phase); 'tied' K
         whitenings plus one dot of H per state; 'diag' one (S, 2H) product; 'full' one
-        H x H product per state (S x H x H multiply-adds, the dearest by a factor H).
+        (S, H (H + 1) / 2 + H) product (the dearest, by a factor of about H / 2).
         """
         if h.ndim == 2:
             return self._all_states_batch(h)
         ctype = self.covariance_type
         centred = h - self._hand_centre
         if ctype == 'full':
-            white = (self._whitening_rows @ centred).reshape(self.n_states, -1)
-            white -= self._white_means
-            return self._log_norm - 0.5 * np.einsum('ij,ij->i', white, white)
+            return self._quadratic_design @ self._quadratic_terms(centred) + \
+                self._emission_const
         if ctype == 'diag':
             out = self._diag_design @ np.concatenate([centred, centred * centred])
         elif ctype == 'tied_phase':
@@ -219,8 +243,6 @@ class HandEmissions:
         if self.covariance_type != 'full' or n_frames == 1:
             # The other types' products are H times cheaper: row by row is near the batch.
             return np.array([self.all_states(h) for h in frames]).reshape(n_frames, -1)
-        # (B, H) x (H, S H): each frame's whitened values contiguous, as in the single call.
-        white = ((frames - self._hand_centre) @ self._whitening_rows.T).reshape(
-            n_frames, self.n_states, -1)
-        white -= self._white_means
-        return self._log_norm - 0.5 * np.einsum('bsh,bsh->bs', white, white)
+        # (B, H (H + 1) / 2 + H) x (., S): the design is read once for all B frames.
+        terms = self._quadratic_terms(frames - self._hand_centre)
+        return terms @ self._quadratic_design.T + self._emission_const
