@@ -16,12 +16,16 @@
 
 import json
 
-import numpy as np
 import pytest
-from ros_test_support import write_synthetic_model
 
 pytest.importorskip('rclpy')
-from finger_synth.tools.latency_bench import format_table, main, percentile_summary  # noqa
+from finger_synth.tools.latency_bench import (  # noqa: E402, I100 - after the rclpy skip
+    _bench_messages, format_table, joint_state_stamp, main, percentile_summary, StampedBytes)
+import numpy as np  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from ros_test_support import write_synthetic_model  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from tf2_msgs.msg import TFMessage  # noqa: E402
 
 SIDES = ('left', 'right')
 
@@ -33,6 +37,34 @@ def test_percentile_summary_matches_numpy():
     assert summary['p99_ms'] == pytest.approx(np.percentile(values, 99))
     assert summary['max_ms'] == values.max() and summary['count'] == 1000
     assert percentile_summary([])['count'] == 0
+
+
+@pytest.mark.parametrize('layout', ['frame', 'body'])
+def test_stamped_bytes_rewrite_every_stamp_and_nothing_else(layout):
+    messages = _bench_messages(2, 3, layout)[2]
+    for msg in messages:
+        original = deserialize_message(serialize_message(msg), TFMessage)
+        stamp_ns = 1_765_000_000 * 10**9 + 123_456_789
+        stamped = StampedBytes(msg)
+        for ns in (stamp_ns, stamp_ns + 33_333_333):  # the same buffer, stamped twice
+            read = deserialize_message(stamped.stamped(ns), TFMessage)
+            assert len(read.transforms) == len(original.transforms)
+            for got, want in zip(read.transforms, original.transforms):
+                assert (got.header.stamp.sec, got.header.stamp.nanosec) == divmod(ns, 10**9)
+                assert got.child_frame_id == want.child_frame_id
+                assert got.header.frame_id == want.header.frame_id
+                assert got.transform.translation.x == want.transform.translation.x
+                assert got.transform.rotation.w == want.transform.rotation.w
+
+
+def test_joint_state_stamp_reads_the_header_of_a_serialised_message():
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1_765_000_123, 987_654_321
+    msg.header.frame_id = 'spine_base_12'
+    msg.name = ['lh_thumb_cmc_flex']
+    msg.position = [0.25]
+    assert joint_state_stamp(bytes(serialize_message(msg))) == (
+        1_765_000_123 * 10**9 + 987_654_321, 'spine_base_12')
 
 
 @pytest.mark.ros

@@ -27,6 +27,7 @@ under a running callback (``publisher's context is invalid``). ``-h``/``--help``
 without initialising rclpy.
 """
 
+import contextlib
 import signal
 import sys
 import threading
@@ -88,7 +89,10 @@ def fastest_executor(context):
         from rclpy.experimental import EventsExecutor
     except ImportError:
         return SingleThreadedExecutor(context=context)
-    return EventsExecutor(context=context)
+    # It enables faulthandler on sys.stderr, which needs a file descriptor: give it the
+    # process's own where stderr is captured without one (pytest's capsys, a notebook).
+    with contextlib.redirect_stderr(sys.__stderr__):
+        return EventsExecutor(context=context)
 
 
 def help_requested(args) -> bool:

@@ -19,7 +19,10 @@ Starts the synthesis node as its own process, publishes ``/tf`` for 1..N bodies 
 process at the sensor rate (one TFMessage per frame holding every body, as the bridge does, or
 with ``--tf-layout body`` one per body and frame, as some other publishers do; stamped with
 now()), and receives ``/finger_joint_states``. Latency is receive time minus the header
-stamp the node echoes: DDS both ways plus gathering, features, estimator and publishing. Also
+stamp the node echoes: DDS both ways plus gathering, features, estimator and publishing. The
+probe sends pre-serialised messages stamped in place (:class:`StampedBytes`) and reads the
+answers' headers from their bytes on the events executor, in one thread that serves the
+answers between sends: what it measures is the node and DDS, not its own Python. Also
 reported: the node's own processing time (status ``latency_ms``, sampled at the node's
 ``status_rate``), the node process's CPU time per answered body-frame (user + system, all its
 threads, from /proc; also on top of its idle CPU, measured for two seconds before the input
@@ -40,16 +43,17 @@ import argparse
 import json
 import os
 from pathlib import Path
+import struct
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from finger_synth.evaluation.synthetic import waving_frames
 from finger_synth.nodes.parameters import resolve_package_uri
+from finger_synth.nodes.runtime import fastest_executor
 from finger_synth.nodes.skeleton_messages import transform_msg
 from finger_synth.nodes.tf_cdr import ns_to_stamp, read_tf
 from finger_synth.sensor.tf_layout import skeleton_transforms
@@ -57,7 +61,6 @@ from finger_synth.synthesis.parameters import SetupError
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
 import numpy as np
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
@@ -67,6 +70,10 @@ TF_LAYOUTS = ('frame', 'body')  # one TFMessage per frame for all bodies, or per
 _BASE_NS = 1_700_000_000 * 10**9
 # A busy loop: one burner keeps one core busy.
 BURNER = 'while True:\n    pass\n'
+# A header stamp no real message carries: StampedBytes finds where the stamps are by it.
+_SENTINEL_STAMP = (0x5A5A1234, 0x0BADF00D)
+_STAMP = struct.Struct('<iI')
+_CDR_LITTLE_ENDIAN = b'\x00\x01'
 
 
 def synthetic_model(path):
@@ -159,14 +166,55 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'fram
     with np.errstate(all='ignore'):
         for i, messages in enumerate(data):
             if i == warm:
-                # This thread's CPU only: the bench's DDS threads (and a previous run's spin
-                # thread, while it winds down) would count in process_time.
+                # This thread's CPU only: the bench's DDS threads would count in process_time.
                 start = time.thread_time()
                 answered = 0
             for raw in messages:
                 answered += len(synthesizer.process(read_tf(raw),
                                                     _BASE_NS + i * period_ns).results)
     return (time.thread_time() - start) * 1e3 / max(answered, 1)
+
+
+class StampedBytes:
+    """
+    A serialised TFMessage whose header stamps are rewritten in place for each send.
+
+    The probe sends what a C++ sensor driver would: bytes handed to DDS at the stamp, with no
+    conversion of 25 to 300 Python message objects in between (0.2 to 2 ms in rclpy) counted
+    as the node's latency.
+    """
+
+    def __init__(self, msg):
+        """Serialise ``msg`` (a TFMessage, its stamps overwritten) and find its stamps."""
+        for transform in msg.transforms:
+            transform.header.stamp.sec, transform.header.stamp.nanosec = _SENTINEL_STAMP
+        data = bytes(serialize_message(msg))
+        if data[:2] != _CDR_LITTLE_ENDIAN:
+            raise RuntimeError(f'latency_bench: expected little-endian CDR, got {data[:4]!r}')
+        pattern = _STAMP.pack(*_SENTINEL_STAMP)
+        offsets = []
+        found = data.find(pattern)
+        while found >= 0:
+            offsets.append(found)
+            found = data.find(pattern, found + len(pattern))
+        if len(offsets) != len(msg.transforms):
+            raise RuntimeError(f'latency_bench: found {len(offsets)} stamps in a TFMessage '
+                               f'of {len(msg.transforms)} transforms')
+        self._buffer = bytearray(data)
+        self._bytes = np.frombuffer(self._buffer, dtype=np.uint8)
+        self._index = (np.asarray(offsets)[:, None] + np.arange(_STAMP.size)).ravel()
+
+    def stamped(self, stamp_ns: int) -> bytes:
+        """Return the message with every transform stamped ``stamp_ns`` (ns since the epoch)."""
+        stamp = np.frombuffer(_STAMP.pack(*divmod(stamp_ns, 10**9)), dtype=np.uint8)
+        self._bytes[self._index] = np.tile(stamp, self._index.size // _STAMP.size)
+        return bytes(self._buffer)
+
+
+def joint_state_stamp(data: bytes) -> tuple:
+    """Return (stamp ns, frame_id) from a serialised sensor_msgs/JointState's header."""
+    sec, nanosec, length = struct.unpack_from('<iII', data, 4)
+    return sec * 10**9 + nanosec, data[16:16 + length - 1].decode()
 
 
 class Probe:
@@ -183,20 +231,28 @@ class Probe:
         self.measuring = False
         self.measure_from_ns = 0
         self.last_sent_ns = 0
-        self.node.create_subscription(JointState, '/finger_joint_states', self._on_state, 100)
+        # Raw: the answers' header is all the probe reads, and a Python message per answer
+        # would queue the later bodies' answers behind the earlier ones' conversion.
+        self.node.create_subscription(JointState, '/finger_joint_states', self._on_state, 100,
+                                      raw=True)
         self.node.create_subscription(DiagnosticArray, '/finger_synth/status',
                                       self._on_status, 100)
+        # The node's own executor: the probe's answers are timed as they arrive, not after a
+        # Python wait set is rebuilt for each.
+        self.executor = fastest_executor(context)
+        self.executor.add_node(self.node)
         n_frames = int(RATE * (seconds + 4.0))
         # Built before the run, so that this process spends the run publishing and timing.
-        self.messages = _bench_messages(n_bodies, n_frames, layout)
+        self.messages = [[StampedBytes(m) for m in messages]
+                         for messages in _bench_messages(n_bodies, n_frames, layout)]
 
-    def _on_state(self, msg):
+    def _on_state(self, data: bytes):
         now = time.time_ns()
-        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        stamp, frame_id = joint_state_stamp(data)
         if not self.measuring or not self.measure_from_ns <= stamp <= self.last_sent_ns:
             return  # an answer to a warm-up frame, or a lost-body fallback frame at the end
         self.latencies.append((now - stamp) * 1e-6)
-        self.received.setdefault(msg.header.frame_id, []).append(stamp)
+        self.received.setdefault(frame_id, []).append(stamp)
 
     def _on_status(self, msg):
         if self.measuring:
@@ -205,12 +261,28 @@ class Probe:
                     if kv.key == 'latency_ms':
                         self.processing.append(float(kv.value))
 
+    def close(self):
+        """Stop serving and destroy the probe's node."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+    def spin_for(self, seconds: float) -> None:
+        """Serve the probe's subscriptions for ``seconds`` (the time until the next send)."""
+        deadline = time.perf_counter() + seconds
+        while (left := deadline - time.perf_counter()) > 0:
+            self.executor.spin_once(timeout_sec=left)
+
     def run(self, node_pid: int, warmup: float = 2.0, idle: float = 2.0) -> dict:
-        """Idle, then publish for warm-up + seconds; return the figures of the measured part."""
+        """
+        Idle, then publish for warm-up + seconds; return the figures of the measured part.
+
+        One thread sends and receives: between two sends it serves the answers, so no second
+        Python thread competes for the GIL with the timing.
+        """
         # The node's own CPU with no input (DDS housekeeping, its timer), so that the CPU per
         # body-frame can also be given on top of it.
         idle_start, idle_cpu = time.perf_counter(), cpu_seconds(node_pid)
-        time.sleep(idle)
+        self.spin_for(idle)
         idle_rate = (cpu_seconds(node_pid) - idle_cpu) / (time.perf_counter() - idle_start)
         period = 1.0 / RATE
         start = time.perf_counter()
@@ -225,17 +297,14 @@ class Probe:
                 load_start = os.getloadavg()[0]
             delay = start + i * period - time.perf_counter()
             if delay > 0:
-                time.sleep(delay)
+                self.spin_for(delay)
             stamp = time.time_ns()
-            sec, nanosec = divmod(stamp, 10**9)
             for msg in self.messages[i]:
-                for t in msg.transforms:
-                    t.header.stamp.sec, t.header.stamp.nanosec = sec, nanosec
-                self.tf.publish(msg)
+                self.tf.publish(msg.stamped(stamp))
             self.last_sent_ns = stamp
         elapsed = time.perf_counter() - measure_start
         sent = n_total - n_warm
-        time.sleep(0.5)  # the last answers
+        self.spin_for(0.5)  # the last answers
         self.measuring = False
         cpu = cpu_seconds(node_pid) - cpu_start
         # Output rate on the stamps the node echoes: answered frames per second of input.
@@ -311,12 +380,9 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
     in_process = in_process_cpu(model, n_bodies, args.in_process_frames, args.tf_layout)
     log = open(log_path, 'w')
     process = start_node(model, log, n_bodies)
-    probe = Probe(context, n_bodies, args.seconds, args.tf_layout)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe.node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    probe = None
     try:
+        probe = Probe(context, n_bodies, args.seconds, args.tf_layout)
         if not wait_matched(probe):
             print('latency_bench: the node did not come up:\n' + log_path.read_text(),
                   file=sys.stderr)
@@ -328,14 +394,11 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
         result['in_process_cpu_ms_per_body_frame'] = in_process
         return result
     finally:
-        # Node process first, then the spin thread is joined before its node goes: destroying
-        # a node under a spinning executor can leave the spin thread busy-looping with the
-        # GIL, which starved the wait for the child here.
+        # The node and burners first: a probe that failed to start must not leave them running.
         stop_node_process(process)
         stop_burners(burners)
-        executor.shutdown()
-        thread.join(timeout=10.0)
-        probe.node.destroy_node()
+        if probe is not None:
+            probe.close()
         log.close()
 
 
