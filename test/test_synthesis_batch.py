@@ -164,3 +164,34 @@ def test_a_frame_the_joint_feature_step_refuses_fails_alone(model):
             else:
                 np.testing.assert_array_equal(row, expected_row)
     assert 'positions' in together[1][0].failure and together[0][0].failure == ''
+
+
+def test_each_result_is_delivered_before_the_next_body_runs(model):
+    synth = FingerSynthesizer(model, SynthesisConfig(max_bodies=6))
+    ids = (1, 2, 3)
+    bodies = {b: waving_frames(6, body_id=b, lateral=0.7 * b, seed=b) for b in ids}
+    previous = dict.fromkeys(ids)
+    for k in range(6):
+        seen = []
+
+        def deliver(result):
+            # The left hands' last published poses when this result comes out.
+            seen.append((result.body_id, {b: synth.bodies[b].hands['left'].shaper.output
+                                          for b in ids if b in synth.bodies}))
+
+        transforms = sum((message(frames[k], stamp_of(frames[k]))
+                          for frames in bodies.values()), [])
+        step = synth.process(transforms, k * PERIOD_NS, deliver=deliver)
+        assert [r.body_id for r in step.results] == [b for b, _ in seen] == list(ids)
+        now = {r.body_id: r.hands['left'].fingers for r in step.results}
+        for body_id, outputs in seen:
+            for b in ids:
+                # The bodies up to this one have run this frame, the ones after it not yet.
+                expected = now[b] if b <= body_id else previous[b]
+                if expected is None:
+                    assert outputs[b] is None
+                else:
+                    np.testing.assert_array_equal(outputs[b], expected)
+        if k >= 3:  # the poses move (the first frames are alike): the checks above can fail
+            assert all(not np.array_equal(now[b], previous[b]) for b in ids)
+        previous = now

@@ -85,6 +85,8 @@ class FingerSynthNode(Node):
         self.create_subscription(TFMessage, '/tf', self._on_tf, TF_QOS, raw=True)
         self.create_timer(1.0 / values['fallback_rate'], self._on_timer)
         self.published = 0
+        self._started = time.perf_counter()  # when the running callback began
+        self._statuses = DiagnosticArray()  # the statuses its results gathered
         hands = ', '.join(self.synthesizer.config.sides)
         self.get_logger().info(
             f"model {values['model_path']} ({hands}); listening to /tf under "
@@ -102,53 +104,58 @@ class FingerSynthNode(Node):
 
     # -- callbacks ------------------------------------------------------------------------
     def _on_tf(self, data: bytes):
-        started = time.perf_counter()
+        self._started = time.perf_counter()
+        self._statuses = DiagnosticArray()
         try:
             transforms = read_tf(data)
             # Absurd numbers (inf, 1e300) are input faults the core turns into invalid frames;
             # numpy's warnings about them would only flood the log.
             with np.errstate(all='ignore'):
-                step = self.synthesizer.process(transforms, self.get_clock().now().nanoseconds)
+                step = self.synthesizer.process(transforms, self.get_clock().now().nanoseconds,
+                                                deliver=self._send)
         except Exception as error:  # noqa: B902 - the node must outlive any bad message
             self._warn('internal', f'TF message skipped: {type(error).__name__}: {error}')
             return
-        self._publish(step, started)
+        self._finish(step)
 
     def _on_timer(self):
-        started = time.perf_counter()
+        self._started = time.perf_counter()
+        self._statuses = DiagnosticArray()
         try:
             with np.errstate(all='ignore'):
                 step = self.synthesizer.tick(self.get_clock().now().nanoseconds)
         except Exception as error:  # noqa: B902 - the node must outlive any bad state
             self._warn('internal', f'tick failed: {type(error).__name__}: {error}')
             return
-        self._publish(step, started)
+        for result in step.results:
+            self._send(result)
+        self._finish(step)
 
     # -- output ---------------------------------------------------------------------------
-    def _publish(self, step, started: float):
+    def _send(self, result):
+        """Publish one body's JointState now; its status waits for the end of the call."""
+        message = self._bodies.message(result.body_id, result.names)
+        data = message.fill(result.stamp_ns, result.positions)
+        self._publisher.publish(data)
+        if self.per_body_topics:
+            self._bodies.publisher(result.body_id).publish(data)
+        self.published += 1
+        if self._bag is not None:
+            self._bag.write_joint_state(self.output_topic, result.stamp_ns, message.names,
+                                        result.positions,
+                                        log_time_ns=self.get_clock().now().nanoseconds,
+                                        frame_id=message.frame_id)
+        now = time.perf_counter()
+        if self._status_due.due(result, now):
+            self._statuses.status.append(status_message(result, now - self._started))
+
+    def _finish(self, step):
+        """Log the call's notices and publish the statuses its results gathered."""
         for notice in step.notices:
             self._report(notice)
-        if not step.results:
-            return
-        statuses = DiagnosticArray()
-        for result in step.results:
-            message = self._bodies.message(result.body_id, result.names)
-            data = message.fill(result.stamp_ns, result.positions)
-            self._publisher.publish(data)
-            if self.per_body_topics:
-                self._bodies.publisher(result.body_id).publish(data)
-            self.published += 1
-            if self._bag is not None:
-                self._bag.write_joint_state(self.output_topic, result.stamp_ns, message.names,
-                                            result.positions,
-                                            log_time_ns=self.get_clock().now().nanoseconds,
-                                            frame_id=message.frame_id)
-            now = time.perf_counter()
-            if self._status_due.due(result, now):
-                statuses.status.append(status_message(result, now - started))
-        if statuses.status:
-            statuses.header.stamp = self.get_clock().now().to_msg()
-            self._status.publish(statuses)
+        if self._statuses.status:
+            self._statuses.header.stamp = self.get_clock().now().to_msg()
+            self._status.publish(self._statuses)
 
     def _report(self, notice):
         who = f'body {notice.body_id}: ' if notice.body_id >= 0 else ''

@@ -22,7 +22,7 @@ One estimator set per body is created when the body first appears, up to ``max_b
 """
 
 import dataclasses
-from typing import Iterable
+from typing import Callable, Iterable
 
 from finger_synth.learn.estimator import OUTPUT_MODES
 from finger_synth.learn.feature_streams import BodyFeatureStream
@@ -115,10 +115,22 @@ class SynthesisConfig:
 
 @dataclasses.dataclass
 class Step:
-    """What one call produced: results to publish (in order) and notices to log."""
+    """
+    What one call produced: results to publish (in order) and notices to log.
+
+    ``deliver``, when given, is called with each result as it is added, before the next
+    body's estimators run (:meth:`FingerSynthesizer.process`).
+    """
 
     results: list = dataclasses.field(default_factory=list)
     notices: list = dataclasses.field(default_factory=list)
+    deliver: Callable | None = None
+
+    def add_result(self, result) -> None:
+        """Append a BodyResult and hand it to ``deliver``."""
+        self.results.append(result)
+        if self.deliver is not None:
+            self.deliver(result)
 
 
 class FingerSynthesizer:
@@ -174,9 +186,16 @@ class FingerSynthesizer:
             raise ValueError(f'joint_names[{side!r}]: expected {width} distinct names, one per '
                              f'finger output of the model, got {names!r:.200}')
 
-    def process(self, transforms: Iterable[StampedTransform], receive_ns: int) -> Step:
-        """Take one TF message's transforms, arrived at node-clock ``receive_ns``."""
-        step = Step()
+    def process(self, transforms: Iterable[StampedTransform], receive_ns: int,
+                deliver: Callable | None = None) -> Step:
+        """
+        Take one TF message's transforms, arrived at node-clock ``receive_ns``.
+
+        ``deliver(result)`` is called with each body's result as soon as it is ready (the node
+        publishes it then: with several bodies in one message, a body's answer does not wait
+        for the estimators of the bodies after it); the returned Step holds them all too.
+        """
+        step = Step(deliver=deliver)
         try:
             frames = self.assembler.add(transforms, receive_ns)
         except ValueError as error:
@@ -255,7 +274,7 @@ class FingerSynthesizer:
         for body, begun, notices in started:
             if begun is not None:
                 result, notices = body.finish(begun, notices, shared.get(body.body_id))
-                step.results.append(result)
+                step.add_result(result)
             step.notices.extend(notices)
 
     def _body(self, frame, notices: list) -> BodySynthesizer | None:
