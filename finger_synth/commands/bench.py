@@ -18,11 +18,10 @@
 ``bench --train``: training time and peak memory against the number of segments instead.
 """
 
-import json
 import os
 import tempfile
 
-from finger_synth.commands.outputs import fail, prepare_outputs
+from finger_synth.commands.outputs import fail, prepare_outputs, write_json
 
 HELP = ('measure per-frame filter cost against number of segments (paper table 2), or with '
         '--train the training time and memory')
@@ -111,9 +110,7 @@ def _run_train(args):
                                              workers=args.workers, progress=not args.quiet)
     print(train_bench.format_train_table(result))
     if args.report:
-        with open(args.report, 'w') as stream:
-            json.dump(result, stream, indent=1)
-            stream.write('\n')
+        write_json(args.report, result)
     return 0
 
 
@@ -163,7 +160,5 @@ def run(args):
         print('finger_synth (%s) median ms ~ %.3f + %.4f per 1000 states '
               '(worst residual %.0f %%)' % (stream, fit[0], fit[1] * 1e3, fit[2] * 100))
     if args.report:
-        with open(args.report, 'w') as stream:
-            json.dump(result, stream, indent=1)
-            stream.write('\n')
+        write_json(args.report, result)
     return 0

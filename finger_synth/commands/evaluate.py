@@ -15,12 +15,11 @@
 """``evaluate``: cross-validated estimation rate, finger error and smoothness, with baselines."""
 
 import argparse
-import json
 import os
 from pathlib import Path
 import sys
 
-from finger_synth.commands.outputs import fail, prepare_outputs
+from finger_synth.commands.outputs import fail, prepare_outputs, write_json
 
 HELP = ('cross-validate the paper variant and baselines (leave one take out, k folds or '
         'blocks of takes): rates, finger error, smoothness (REPORT.json)')
@@ -135,9 +134,7 @@ def run(args):
     result['data'] = [str(Path(d)) for d in args.data_dirs]
     result['tune'] = args.tune
     result['sensor_noise'] = args.sensor_noise
-    with open(args.report, 'w') as stream:
-        json.dump(result, stream, indent=1)
-        stream.write('\n')
+    write_json(args.report, result)
     print(report_module.format_rate_table(result))
     print()
     print(report_module.format_motion_table(result))

@@ -14,6 +14,7 @@
 
 """The commands' output paths, made ready before any work so that a bad one costs nothing."""
 
+import json
 from pathlib import Path
 import sys
 
@@ -58,3 +59,10 @@ def prepare_outputs(files=(), folders=()):
         _make_folder(path.parent)
     for path in (Path(p) for p in folders if p is not None):
         _make_folder(path)
+
+
+def write_json(path, document):
+    """Write ``document`` (JSON-able) to ``path``, indented, ending in a newline."""
+    with open(path, 'w') as stream:
+        json.dump(document, stream, indent=1)
+        stream.write('\n')

@@ -29,6 +29,7 @@ hops and the estimator, what ``ros2 topic delay`` would show at the recorder.
 """
 
 import dataclasses
+from pathlib import Path
 
 from finger_synth.demo.held_out import (align_outputs, latency_ms, offline_synthesis,
                                         TAKE_BODY)
@@ -253,8 +254,8 @@ def _engagement(take, held_out, k_total, gestures, rest_wrist):
     return scale
 
 
-def summary_text(result, timings, total_s, out_dir):
-    """Return the printed summary (a few lines) of a demo run."""
+def summary_text(result, timings, total_s, out_dir, outputs=()):
+    """Return the printed summary (a few lines) of a demo run; ``outputs`` the files it wrote."""
     hits = sum(1 for true, est, _, _ in result.gestures if true == est)
     lines = [
         f'finger_synth demo: held-out take {result.take}',
@@ -274,8 +275,7 @@ def summary_text(result, timings, total_s, out_dir):
         '  time          ' + ', '.join(f'{name} {seconds:.0f} s'
                                        for name, seconds in timings.items())
         + f'; total {total_s:.0f} s',
-        f'  output        {out_dir}: animation.gif, finger_angles.png, latency.png, '
-        'demo_bag/ (ros2 bag play), synthesis_bag/, model.npz, summary.json',
+        f'  output        {out_dir}: ' + ', '.join(_output_names(out_dir, outputs)),
     ]
     return '\n'.join(lines)
 
@@ -298,3 +298,12 @@ def summary_dict(result, timings, total_s):
         'identical_to_core_tracking_share': result.identical_tracking_share,
         'stage_seconds': dict(timings), 'total_seconds': total_s,
     }
+
+
+def _output_names(out_dir, outputs):
+    """Return the demo's ``outputs`` (names in ``out_dir``) as listed: folders end in /."""
+    names = []
+    for name in outputs:
+        shown = name + '/' if (Path(out_dir) / name).is_dir() else name
+        names.append(shown + ' (ros2 bag play)' if name == 'demo_bag' else shown)
+    return names

@@ -204,7 +204,7 @@ def run_demo(options, runner=None):
             image = image.resize((image.width * 3 // 4, image.height * 3 // 4), Image.LANCZOS)
             Path(options.readme_frame).parent.mkdir(parents=True, exist_ok=True)
             image.quantize(64).save(options.readme_frame, optimize=True)
-    text = summary_text(result, runner.timings, runner.total_s, out)
+    text = summary_text(result, runner.timings, runner.total_s, out, OUTPUTS)
     numbers = _json_safe(summary_dict(result, runner.timings, runner.total_s))
     (out / 'summary.txt').write_text(text + '\n')
     (out / 'summary.json').write_text(json.dumps(numbers, indent=2) + '\n')
