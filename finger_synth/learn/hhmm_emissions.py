@@ -159,9 +159,9 @@ class HandEmissions:
             white = h - np.take(self._hand_means, states, axis=0)
             white *= np.take(self._inv_std, states, axis=0)
         elif ctype == 'full':
-            return np.take(self._quadratic_design, states, axis=0) @ \
+            return self._quadratic_design.take(states, axis=0) @ \
                 self._quadratic_terms(h - self._hand_centre) + \
-                np.take(self._emission_const, states)
+                self._emission_const.take(states)
         elif ctype == 'tied':
             owner = np.take(self.state_submodel, states)
             needed = np.zeros(self.n_submodels, dtype=bool)

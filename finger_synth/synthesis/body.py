@@ -150,7 +150,8 @@ class HandPipeline:
     def _clip(self, fingers: np.ndarray) -> np.ndarray:
         if self.lower is None:
             return fingers
-        return np.clip(fingers, self.lower, self.upper)
+        # The two ufuncs: np.clip's Python dispatch costs more than the clipping of 20 values.
+        return np.minimum(np.maximum(fingers, self.lower), self.upper)
 
 
 class StartedFrame(NamedTuple):

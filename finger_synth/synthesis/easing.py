@@ -115,7 +115,7 @@ class OutputShaper:
         """
         estimate = np.asarray(estimate, dtype=float)
         valid = bool(valid) and estimate.shape == self.relaxed_pose.shape \
-            and bool(np.all(np.isfinite(estimate)))
+            and bool(np.isfinite(estimate).all())
         dt = 0.0 if self._time is None else time - self._time
         if not valid:
             if self._invalid_since is None:
