@@ -72,7 +72,7 @@ def test_joint_state_stamp_reads_the_header_of_a_serialised_message():
 def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
     write_synthetic_model(tmp_path / 'm.npz')
     assert main(['--model', str(tmp_path / 'm.npz'), '--bodies', '2', '--seconds', '1.5',
-                 '--warmup', '0.5', '--in-process-frames', '20',
+                 '--warmup', '0.5', '--in-process-frames', '20', '--paced-frames', '10',
                  '--json', str(tmp_path / 'latency.json')]) == 0
     report = json.loads((tmp_path / 'latency.json').read_text())
     (result,) = report['results']
@@ -92,17 +92,21 @@ def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
     # by more than the noise of a short run.
     assert 0 < result['in_process_cpu_ms_per_body_frame'] < \
         2 * result['node_cpu_ms_per_body_frame']
+    assert 0 < result['in_process_paced_cpu_ms_per_body_frame'] < 1e3 / 30.0
     assert format_table(report['results']).count('\n') == 1
 
 
-@pytest.mark.parametrize('options', [['--seconds', '0'], ['--seconds', '-1'],
-                                     ['--warmup', '-0.5']])
-def test_non_positive_seconds_or_negative_warmup_are_refused(options, capsys):
+@pytest.mark.parametrize('options, message', [
+    (['--seconds', '0'], '--seconds must be > 0 and --warmup >= 0'),
+    (['--seconds', '-1'], '--seconds must be > 0 and --warmup >= 0'),
+    (['--warmup', '-0.5'], '--seconds must be > 0 and --warmup >= 0'),
+    (['--paced-frames', '5'], '--paced-frames 0 or >= 10')])
+def test_non_positive_seconds_or_negative_warmup_are_refused(options, message, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(['--bodies', '1', *options])
     assert exit_info.value.code == 2
-    assert 'latency_bench: error: --seconds must be > 0 and --warmup >= 0' in \
-        capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert 'latency_bench: error: ' in err and message in err
 
 
 @pytest.mark.ros

@@ -145,13 +145,17 @@ def _bench_messages(n_bodies: int, n_frames: int, layout: str, start_ns: int = 0
             for i in range(n_frames)]
 
 
-def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'frame') -> float:
+def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'frame',
+                   paced: bool = False) -> float:
     """
     CPU ms per body-frame of the node's TF path without DDS, on the bench's own messages.
 
     ``read_tf`` and ``FingerSynthesizer.process`` (the node's parameter defaults) over
     ``n_frames`` frames of ``n_bodies`` bodies, serialised TFMessages in ``layout`` (see
-    :func:`_tf_messages`); the first tenth warms up and is not counted.
+    :func:`_tf_messages`); the first tenth warms up and is not counted. Back to back, or with
+    ``paced`` one frame every 1 / RATE s, sleeping in between as the node does: the same work
+    costs more CPU after an idle gap (caches evicted, a core clocked down), and the difference
+    of the two is that cost, with no DDS in it.
     """
     from finger_synth.synthesis.parameters import PARAMETERS, synthesizer_from_parameters
     values = {name: default for name, (default, _) in PARAMETERS.items()}
@@ -163,8 +167,11 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'fram
             for messages in _bench_messages(n_bodies, n_frames, layout, _BASE_NS, period_ns)]
     warm = n_frames // 10
     answered = 0
+    paced_start = time.perf_counter()
     with np.errstate(all='ignore'):
         for i, messages in enumerate(data):
+            if paced:
+                time.sleep(max(paced_start + i / RATE - time.perf_counter(), 0.0))
             if i == warm:
                 # This thread's CPU only: the bench's DDS threads would count in process_time.
                 start = time.thread_time()
@@ -359,7 +366,7 @@ def format_table(results) -> str:
     """Return the results as a plain-text table."""
     lines = ['bodies  burners  input Hz  output Hz/body  answered  late  TF->JointState ms: '
              'median    p99    max  node ms: median    p99  CPU ms/body-frame: node  '
-             'above idle  in-process  load']
+             'above idle  in-process  paced  load']
     for r in results:
         lat, proc = r['tf_to_joint_state'], r['node_processing']
         lines.append(f"{r['bodies']:>6}  {r['burners']:>7}  {r['input_rate_hz']:>8.2f}  "
@@ -370,6 +377,7 @@ def format_table(results) -> str:
                      f"{r['node_cpu_ms_per_body_frame']:>23.2f}  "
                      f"{r['node_cpu_ms_per_body_frame_above_idle']:>10.2f}  "
                      f"{r['in_process_cpu_ms_per_body_frame']:>10.2f}  "
+                     f"{r.get('in_process_paced_cpu_ms_per_body_frame', float('nan')):>5.2f}  "
                      f"{r['load_average_1min'][0]:.1f}-{r['load_average_1min'][1]:.1f}")
     return '\n'.join(lines)
 
@@ -378,6 +386,8 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
     """Start the node (and the burners), measure one run; its result, or None if no node."""
     burners = start_burners(n_burners)
     in_process = in_process_cpu(model, n_bodies, args.in_process_frames, args.tf_layout)
+    paced = (in_process_cpu(model, n_bodies, args.paced_frames, args.tf_layout, paced=True)
+             if args.paced_frames else float('nan'))
     log = open(log_path, 'w')
     process = start_node(model, log, n_bodies)
     probe = None
@@ -392,6 +402,7 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
         result = probe.run(process.pid, warmup=args.warmup)
         result['burners'] = n_burners
         result['in_process_cpu_ms_per_body_frame'] = in_process
+        result['in_process_paced_cpu_ms_per_body_frame'] = paced
         return result
     finally:
         # The node and burners first: a probe that failed to start must not leave them running.
@@ -416,13 +427,18 @@ def main(argv=None) -> int:
                         'count (default: 0)')
     parser.add_argument('--in-process-frames', type=int, default=300,
                         help='frames of the in-process timing before each run (default: 300)')
+    parser.add_argument('--paced-frames', type=int, default=150,
+                        help='frames of the in-process timing paced at 30 Hz, idle in between '
+                             'as the node is (default: 150, 5 s; 0: not run)')
     parser.add_argument('--tf-layout', choices=TF_LAYOUTS, default='frame',
                         help="'frame': one TFMessage per frame for all bodies (the bridge's); "
                         "'body': one per body and frame (default: frame)")
     parser.add_argument('--json', help='write the results here')
     args = parser.parse_args(argv)
-    if min(args.burners) < 0 or min(args.bodies) < 1 or args.in_process_frames < 10:
-        parser.error('--bodies must be >= 1, --burners >= 0 and --in-process-frames >= 10')
+    if min(args.burners) < 0 or min(args.bodies) < 1 or args.in_process_frames < 10 or \
+            not (args.paced_frames == 0 or args.paced_frames >= 10):
+        parser.error('--bodies must be >= 1, --burners >= 0, --in-process-frames >= 10 and '
+                     '--paced-frames 0 or >= 10')
     if not (args.seconds > 0 and args.warmup >= 0):
         parser.error(f'--seconds must be > 0 and --warmup >= 0 (got --seconds {args.seconds:g} '
                      f'--warmup {args.warmup:g})')
