@@ -14,7 +14,7 @@
 
 """Scoring functions on hand-made inputs whose figures are known."""
 
-from finger_synth.evaluation import scoring
+from finger_synth.evaluation import motion_scoring, scoring
 import numpy as np
 import pytest
 
@@ -140,20 +140,20 @@ def test_motion_figures_of_a_delayed_damped_copy():
     truth[:, 3] = 0.3  # a joint the capture holds still: left out
     late = np.roll(truth, 4, axis=0)  # the output follows 4 frames late
     late[:4] = truth[0]
-    figures = scoring.motion_figures(0.5 * late + 0.1, truth)
+    figures = motion_scoring.motion_figures(0.5 * late + 0.1, truth)
     assert figures['moving_joints'] == 3
     assert figures['lag_frames'] == 4
     assert figures['motion_ratio'] == pytest.approx(0.5, rel=0.03)
     assert 0.5 < figures['finger_corr'] < 0.99
-    exact = scoring.motion_figures(truth, truth)
+    exact = motion_scoring.motion_figures(truth, truth)
     assert exact['finger_corr'] == pytest.approx(1.0) and exact['lag_frames'] == 0
     assert exact['motion_ratio'] == pytest.approx(1.0)
-    assert scoring.best_lag(truth[3:, 0], truth[:-3, 0]) == -3  # output early
+    assert motion_scoring.best_lag(truth[3:, 0], truth[:-3, 0]) == -3  # output early
     # A constant output: no correlation, no motion, no lag to measure.
-    still = scoring.motion_figures(np.tile(truth.mean(axis=0), (len(truth), 1)), truth)
+    still = motion_scoring.motion_figures(np.tile(truth.mean(axis=0), (len(truth), 1)), truth)
     assert still['finger_corr'] == 0.0 and still['motion_ratio'] == 0.0
     assert still['lag_frames'] is None
-    assert scoring.motion_figures(truth[:, 3:], truth[:, 3:])['finger_corr'] is None
+    assert motion_scoring.motion_figures(truth[:, 3:], truth[:, 3:])['finger_corr'] is None
 
 
 def test_rows_carry_the_motion_figures_and_the_ratio_to_the_reference():

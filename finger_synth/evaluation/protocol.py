@@ -267,7 +267,7 @@ def evaluate(takes, methods, folds, hands='both', sensor_seed=0, noise=None, pro
     dict
         The first method's figures at top level, the others' in ``baselines``; every
         method's figures include ``finger_rmse_ratio`` against the mean pose of the same fold
-        and the motion figures of :func:`~finger_synth.evaluation.scoring.motion_figures`.
+        and the motion figures of :func:`~finger_synth.evaluation.motion_scoring.motion_figures`.
 
     """
     if hand_votes not in HAND_VOTES:

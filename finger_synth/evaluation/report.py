@@ -18,6 +18,7 @@ from pathlib import Path
 
 from finger_synth.evaluation import plots
 from finger_synth.evaluation import scoring
+from finger_synth.evaluation.motion_scoring import motion_summary
 from finger_synth.motion.finger_angles import joint_names
 import numpy as np
 
@@ -74,7 +75,7 @@ def _take_figures(rows):
     rmse = [row for row in rows if row.get('finger_rmse_deg') is not None]
     pooled = (np.sqrt(sum(row['frames'] * row['finger_rmse_deg'] ** 2 for row in rmse)
                       / sum(row['frames'] for row in rmse)) if rmse else None)
-    return dict(scoring.motion_summary(rows), finger_rmse_deg=pooled, frames=frames)
+    return dict(motion_summary(rows), finger_rmse_deg=pooled, frames=frames)
 
 
 def format_motion_table(report):
