@@ -100,10 +100,11 @@ def test_a_short_run_reports_latency_and_rate(tmp_path, capsys):
     (['--seconds', '0'], '--seconds must be > 0 and --warmup >= 0'),
     (['--seconds', '-1'], '--seconds must be > 0 and --warmup >= 0'),
     (['--warmup', '-0.5'], '--seconds must be > 0 and --warmup >= 0'),
-    (['--paced-frames', '5'], '--paced-frames 0 or >= 10')])
+    (['--paced-frames', '5'], '--paced-frames must be 0 or >= 10 (got --paced-frames 5)'),
+    (['--bodies', '6', '0'], '--bodies must be >= 1 (got --bodies 6 0)')])
 def test_non_positive_seconds_or_negative_warmup_are_refused(options, message, capsys):
     with pytest.raises(SystemExit) as exit_info:
-        main(['--bodies', '1', *options])
+        main(['--bodies', '1', *options])  # a later --bodies replaces this one
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert 'latency_bench: error: ' in err and message in err
@@ -118,3 +119,12 @@ def test_an_unreadable_model_is_an_error_line_not_a_traceback(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith('latency_bench: error: ') and str(model) in err
         assert err.count('\n') == 1
+
+
+def test_a_json_path_that_is_a_folder_is_refused_before_any_run(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(['--bodies', '1', '--json', str(tmp_path)])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert err.startswith('latency_bench: error: --json') and str(tmp_path) in err
+    assert 'burners' not in err  # no run started (its progress line names them)

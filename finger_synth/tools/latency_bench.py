@@ -397,7 +397,8 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
             print('latency_bench: the node did not come up:\n' + log_path.read_text(),
                   file=sys.stderr)
             return None
-        print(f'latency_bench: {n_bodies} bodies, {n_burners} burners, {args.seconds:g} s ...',
+        print(f"latency_bench: {n_bodies} bod{'y' if n_bodies == 1 else 'ies'}, {n_burners} "
+              f'burners, {args.seconds:g} s ...',
               file=sys.stderr, flush=True)
         result = probe.run(process.pid, warmup=args.warmup)
         result['burners'] = n_burners
@@ -419,29 +420,40 @@ def main(argv=None) -> int:
     parser.add_argument('--model', help='model file (default: a synthetic 2 x 1200-state one)')
     parser.add_argument('--bodies', type=int, nargs='+', default=[1, 6],
                         help='body counts to run, one node start each (default: 1 6)')
-    parser.add_argument('--seconds', type=float, default=10.0, help='measured seconds per run')
+    parser.add_argument('--seconds', type=float, default=10.0,
+                        help='measured seconds per run, > 0 (default: 10)')
     parser.add_argument('--warmup', type=float, default=2.0,
-                        help='seconds published before measuring (discovery, first frames)')
+                        help='seconds published before measuring (discovery, first frames; '
+                        'default: 2)')
     parser.add_argument('--burners', type=int, nargs='+', default=[0],
                         help='busy processes to run alongside, one run per value and body '
                         'count (default: 0)')
     parser.add_argument('--in-process-frames', type=int, default=300,
-                        help='frames of the in-process timing before each run (default: 300)')
+                        help='frames of the in-process timing before each run, >= 10 '
+                        '(default: 300)')
     parser.add_argument('--paced-frames', type=int, default=150,
                         help='frames of the in-process timing paced at 30 Hz, idle in between '
-                             'as the node is (default: 150, 5 s; 0: not run)')
+                             'as the node is, 0 (not run) or >= 10 (default: 150, 5 s)')
     parser.add_argument('--tf-layout', choices=TF_LAYOUTS, default='frame',
                         help="'frame': one TFMessage per frame for all bodies (the bridge's); "
                         "'body': one per body and frame (default: frame)")
-    parser.add_argument('--json', help='write the results here')
+    parser.add_argument('--json', help='write the results to this file')
     args = parser.parse_args(argv)
-    if min(args.burners) < 0 or min(args.bodies) < 1 or args.in_process_frames < 10 or \
-            not (args.paced_frames == 0 or args.paced_frames >= 10):
-        parser.error('--bodies must be >= 1, --burners >= 0, --in-process-frames >= 10 and '
-                     '--paced-frames 0 or >= 10')
+    for option, bad, rule in (('--bodies', min(args.bodies) < 1, '>= 1'),
+                              ('--burners', min(args.burners) < 0, '>= 0'),
+                              ('--in-process-frames', args.in_process_frames < 10, '>= 10'),
+                              ('--paced-frames', 0 < args.paced_frames < 10
+                               or args.paced_frames < 0, '0 or >= 10')):
+        if bad:
+            value = getattr(args, option[2:].replace('-', '_'))
+            shown = ' '.join(map(str, value)) if isinstance(value, list) else value
+            parser.error(f'{option} must be {rule} (got {option} {shown})')
     if not (args.seconds > 0 and args.warmup >= 0):
         parser.error(f'--seconds must be > 0 and --warmup >= 0 (got --seconds {args.seconds:g} '
                      f'--warmup {args.warmup:g})')
+    if args.json and Path(args.json).is_dir():
+        # Before any run: a bad --json must not cost the whole benchmark.
+        parser.error(f'--json {args.json}: is a folder, expected a file name')
     # Loopback only, and a domain of its own so that other graphs on the machine stay out.
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(51 + os.getpid() % 51))  # as the demo's
@@ -460,7 +472,7 @@ def main(argv=None) -> int:
                         return 1
                     results.append(result)
         except SetupError as error:  # an unreadable --model, met by the in-process timing
-            print(f'latency_bench: error: {error}', file=sys.stderr)
+            print(f'latency_bench: error: --model: {error}', file=sys.stderr)
             return 2
         finally:
             rclpy.shutdown(context=context)
