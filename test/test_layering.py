@@ -28,7 +28,10 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / 'finger_synth'
-ROS_LAYER = {'nodes', 'tools'}
+ROS_LAYER = {'nodes'}  # DESIGN.md: only the nodes import rclpy and messages in their source
+# Layers that load ROS through the nodes they import at module level (the latency bench's
+# probe), so not checked for it in sys.modules.
+LOADS_NODES = ROS_LAYER | {'tools'}
 ROS_ROOTS = ('rclpy', 'rosidl_runtime_py', 'tf2_ros', 'launch', 'launch_ros', 'rosgraph_msgs')
 # DESIGN.md's layer table: layer -> the package-internal layers it may import (besides itself).
 CORE_LAYERS = {
@@ -56,10 +59,10 @@ def _is_ros_module(name):
     return root in ROS_ROOTS or root.endswith('_msgs') or root.endswith('_srvs')
 
 
-def _core_modules():
+def _core_modules(excluded=ROS_LAYER):
     for path in sorted(PACKAGE.rglob('*.py')):
         parts = path.relative_to(PACKAGE).parts
-        if parts[0] in ROS_LAYER:
+        if parts[0] in excluded:
             continue
         yield path
 
@@ -154,7 +157,8 @@ def _module_name(path):
 @pytest.mark.slow
 def test_importing_the_whole_core_loads_no_ros_module():
     # The source scan misses imports done by third-party code on our behalf: check sys.modules.
-    names = [_module_name(path) for path in _core_modules() if path.name != '__main__.py']
+    names = [_module_name(path) for path in _core_modules(LOADS_NODES)
+             if path.name != '__main__.py']
     script = (
         'import importlib, sys\n'
         f'for name in {names!r}:\n'

@@ -19,8 +19,10 @@ import json
 import pytest
 
 pytest.importorskip('rclpy')
-from finger_synth.tools.latency_bench import (  # noqa: E402, I100 - after the rclpy skip
-    _bench_messages, format_table, joint_state_stamp, main, percentile_summary, StampedBytes)
+from finger_synth.nodes.bench_messages import (  # noqa: E402, I100 - after the rclpy skip
+    bench_messages, joint_state_stamp, StampedBytes)
+from finger_synth.nodes.latency_probe import percentile_summary  # noqa: E402
+from finger_synth.tools.latency_bench import format_table, main  # noqa: E402
 import numpy as np  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from ros_test_support import write_synthetic_model  # noqa: E402
@@ -41,7 +43,7 @@ def test_percentile_summary_matches_numpy():
 
 @pytest.mark.parametrize('layout', ['frame', 'body'])
 def test_stamped_bytes_rewrite_every_stamp_and_nothing_else(layout):
-    messages = _bench_messages(2, 3, layout)[2]
+    messages = bench_messages(2, 3, layout)[2]
     for msg in messages:
         original = deserialize_message(serialize_message(msg), TFMessage)
         stamp_ns = 1_765_000_000 * 10**9 + 123_456_789

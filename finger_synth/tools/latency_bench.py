@@ -20,9 +20,10 @@ process at the sensor rate (one TFMessage per frame holding every body, as the b
 with ``--tf-layout body`` one per body and frame, as some other publishers do; stamped with
 now()), and receives ``/finger_joint_states``. Latency is receive time minus the header
 stamp the node echoes: DDS both ways plus gathering, features, estimator and publishing. The
-probe sends pre-serialised messages stamped in place (:class:`StampedBytes`) and reads the
-answers' headers from their bytes on the events executor, in one thread that serves the
-answers between sends: what it measures is the node and DDS, not its own Python. Also
+probe (:mod:`finger_synth.nodes.latency_probe`, the ROS side of this bench) sends
+pre-serialised messages stamped in place and reads the answers' headers from their bytes on
+the events executor, in one thread that serves the answers between sends: what it measures
+is the node and DDS, not its own Python. Also
 reported: the node's own processing time (status ``latency_ms``, sampled at the node's
 ``status_rate``), the node process's CPU time per answered body-frame (user + system, all its
 threads, from /proc; also on top of its idle CPU, measured for two seconds before the input
@@ -43,37 +44,22 @@ import argparse
 import json
 import os
 from pathlib import Path
-import struct
 import subprocess
 import sys
 import tempfile
 import time
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray
-from finger_synth.evaluation.synthetic import waving_frames
+from finger_synth.nodes.bench_messages import serialized_bench_messages, TF_LAYOUTS
+from finger_synth.nodes.latency_probe import Probe, probe_context, RATE, wait_matched
 from finger_synth.nodes.parameters import resolve_package_uri
-from finger_synth.nodes.runtime import fastest_executor
-from finger_synth.nodes.skeleton_messages import transform_msg
-from finger_synth.nodes.tf_cdr import ns_to_stamp, read_tf
-from finger_synth.sensor.tf_layout import skeleton_transforms
+from finger_synth.nodes.tf_cdr import read_tf
 from finger_synth.synthesis.parameters import SetupError
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
 import numpy as np
-import rclpy
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import JointState
-from tf2_msgs.msg import TFMessage
 
-RATE = 30.0
-TF_LAYOUTS = ('frame', 'body')  # one TFMessage per frame for all bodies, or per body
 _BASE_NS = 1_700_000_000 * 10**9
 # A busy loop: one burner keeps one core busy.
 BURNER = 'while True:\n    pass\n'
-# A header stamp no real message carries: StampedBytes finds where the stamps are by it.
-_SENTINEL_STAMP = (0x5A5A1234, 0x0BADF00D)
-_STAMP = struct.Struct('<iI')
-_CDR_LITTLE_ENDIAN = b'\x00\x01'
 
 
 def synthetic_model(path):
@@ -95,23 +81,6 @@ def synthetic_model(path):
     return path
 
 
-def percentile_summary(values) -> dict:
-    """Return median, p99, max and count of ``values`` (ms), NaN when empty."""
-    values = np.asarray(values, dtype=float)
-    if values.size == 0:
-        return {'median_ms': float('nan'), 'p99_ms': float('nan'), 'max_ms': float('nan'),
-                'count': 0}
-    return {'median_ms': float(np.median(values)), 'p99_ms': float(np.percentile(values, 99)),
-            'max_ms': float(values.max()), 'count': int(values.size)}
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time (s) of process ``pid`` so far, all threads (Linux /proc)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    # utime and stime are fields 14 and 15 of proc(5); the split starts at field 3.
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 def start_burners(count: int) -> list:
     """Start ``count`` busy processes (the load of the ``--burners`` option)."""
     return [subprocess.Popen([sys.executable, '-c', BURNER]) for _ in range(count)]
@@ -124,27 +93,6 @@ def stop_burners(burners) -> None:
         burner.wait()
 
 
-def _tf_messages(frames, stamp_ns, layout='frame'):
-    """One TFMessage for all bodies (``layout`` 'frame') or one per body ('body')."""
-    stamp = ns_to_stamp(stamp_ns, Time())
-    out = []
-    for frame in frames:
-        if layout == 'body' or not out:
-            msg = TFMessage()
-            out.append(msg)
-        msg.transforms.extend(transform_msg(*t, stamp) for t in skeleton_transforms(frame))
-    return out
-
-
-def _bench_messages(n_bodies: int, n_frames: int, layout: str, start_ns: int = 0,
-                    period_ns: int = 0) -> list:
-    """Per frame, the TFMessages of the bench's bodies (waving, side by side) in ``layout``."""
-    frames = [waving_frames(n_frames, body_id=b + 1, lateral=0.8 * b, seed=b)
-              for b in range(n_bodies)]
-    return [_tf_messages([body[i] for body in frames], start_ns + i * period_ns, layout)
-            for i in range(n_frames)]
-
-
 def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'frame',
                    paced: bool = False) -> float:
     """
@@ -152,10 +100,10 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'fram
 
     ``read_tf`` and ``FingerSynthesizer.process`` (the node's parameter defaults) over
     ``n_frames`` frames of ``n_bodies`` bodies, serialised TFMessages in ``layout`` (see
-    :func:`_tf_messages`); the first tenth warms up and is not counted. Back to back, or with
-    ``paced`` one frame every 1 / RATE s, sleeping in between as the node does: the same work
-    costs more CPU after an idle gap (caches evicted, a core clocked down), and the difference
-    of the two is that cost, with no DDS in it.
+    :func:`~finger_synth.nodes.bench_messages.bench_messages`); the first tenth warms up and
+    is not counted. Back to back, or with ``paced`` one frame every 1 / RATE s, sleeping in
+    between as the node does: the same work costs more CPU after an idle gap (caches evicted,
+    a core clocked down), and the difference of the two is that cost, with no DDS in it.
     """
     from finger_synth.synthesis.parameters import PARAMETERS, synthesizer_from_parameters
     values = {name: default for name, (default, _) in PARAMETERS.items()}
@@ -163,8 +111,7 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'fram
     synthesizer, _ = synthesizer_from_parameters(values,
                                                  resolve_package_uri(values['urdf_path']))
     period_ns = int(round(1e9 / RATE))
-    data = [[bytes(serialize_message(m)) for m in messages]
-            for messages in _bench_messages(n_bodies, n_frames, layout, _BASE_NS, period_ns)]
+    data = serialized_bench_messages(n_bodies, n_frames, layout, _BASE_NS, period_ns)
     warm = n_frames // 10
     answered = 0
     paced_start = time.perf_counter()
@@ -182,184 +129,12 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'fram
     return (time.thread_time() - start) * 1e3 / max(answered, 1)
 
 
-class StampedBytes:
-    """
-    A serialised TFMessage whose header stamps are rewritten in place for each send.
-
-    The probe sends what a C++ sensor driver would: bytes handed to DDS at the stamp, with no
-    conversion of 25 to 300 Python message objects in between (0.2 to 2 ms in rclpy) counted
-    as the node's latency.
-    """
-
-    def __init__(self, msg):
-        """Serialise ``msg`` (a TFMessage, its stamps overwritten) and find its stamps."""
-        for transform in msg.transforms:
-            transform.header.stamp.sec, transform.header.stamp.nanosec = _SENTINEL_STAMP
-        data = bytes(serialize_message(msg))
-        if data[:2] != _CDR_LITTLE_ENDIAN:
-            raise RuntimeError(f'latency_bench: expected little-endian CDR, got {data[:4]!r}')
-        pattern = _STAMP.pack(*_SENTINEL_STAMP)
-        offsets = []
-        found = data.find(pattern)
-        while found >= 0:
-            offsets.append(found)
-            found = data.find(pattern, found + len(pattern))
-        if len(offsets) != len(msg.transforms):
-            raise RuntimeError(f'latency_bench: found {len(offsets)} stamps in a TFMessage '
-                               f'of {len(msg.transforms)} transforms')
-        self._buffer = bytearray(data)
-        self._bytes = np.frombuffer(self._buffer, dtype=np.uint8)
-        self._index = (np.asarray(offsets)[:, None] + np.arange(_STAMP.size)).ravel()
-
-    def stamped(self, stamp_ns: int) -> bytes:
-        """Return the message with every transform stamped ``stamp_ns`` (ns since the epoch)."""
-        stamp = np.frombuffer(_STAMP.pack(*divmod(stamp_ns, 10**9)), dtype=np.uint8)
-        self._bytes[self._index] = np.tile(stamp, self._index.size // _STAMP.size)
-        return bytes(self._buffer)
-
-
-def joint_state_stamp(data: bytes) -> tuple:
-    """Return (stamp ns, frame_id) from a serialised sensor_msgs/JointState's header."""
-    sec, nanosec, length = struct.unpack_from('<iII', data, 4)
-    return sec * 10**9 + nanosec, data[16:16 + length - 1].decode()
-
-
-class Probe:
-    """Publish TF for ``n_bodies`` at RATE and time the JointStates that come back."""
-
-    def __init__(self, context, n_bodies: int, seconds: float, layout: str = 'frame'):
-        self.node = rclpy.create_node('finger_synth_latency_probe', context=context)
-        self.n_bodies = n_bodies
-        self.seconds = seconds
-        self.tf = self.node.create_publisher(TFMessage, '/tf', 100)
-        self.latencies = []
-        self.processing = []
-        self.received = {}
-        self.measuring = False
-        self.measure_from_ns = 0
-        self.last_sent_ns = 0
-        # Raw: the answers' header is all the probe reads, and a Python message per answer
-        # would queue the later bodies' answers behind the earlier ones' conversion.
-        self.node.create_subscription(JointState, '/finger_joint_states', self._on_state, 100,
-                                      raw=True)
-        self.node.create_subscription(DiagnosticArray, '/finger_synth/status',
-                                      self._on_status, 100)
-        # The node's own executor: the probe's answers are timed as they arrive, not after a
-        # Python wait set is rebuilt for each.
-        self.executor = fastest_executor(context)
-        self.executor.add_node(self.node)
-        n_frames = int(RATE * (seconds + 4.0))
-        # Built before the run, so that this process spends the run publishing and timing.
-        self.messages = [[StampedBytes(m) for m in messages]
-                         for messages in _bench_messages(n_bodies, n_frames, layout)]
-
-    def _on_state(self, data: bytes):
-        now = time.time_ns()
-        stamp, frame_id = joint_state_stamp(data)
-        if not self.measuring or not self.measure_from_ns <= stamp <= self.last_sent_ns:
-            return  # an answer to a warm-up frame, or a lost-body fallback frame at the end
-        self.latencies.append((now - stamp) * 1e-6)
-        self.received.setdefault(frame_id, []).append(stamp)
-
-    def _on_status(self, msg):
-        if self.measuring:
-            for status in msg.status:
-                for kv in status.values:
-                    if kv.key == 'latency_ms':
-                        self.processing.append(float(kv.value))
-
-    def close(self):
-        """Stop serving and destroy the probe's node."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-
-    def spin_for(self, seconds: float) -> None:
-        """Serve the probe's subscriptions for ``seconds`` (the time until the next send)."""
-        deadline = time.perf_counter() + seconds
-        while (left := deadline - time.perf_counter()) > 0:
-            self.executor.spin_once(timeout_sec=left)
-
-    def run(self, node_pid: int, warmup: float = 2.0, idle: float = 2.0) -> dict:
-        """
-        Idle, then publish for warm-up + seconds; return the figures of the measured part.
-
-        One thread sends and receives: between two sends it serves the answers, so no second
-        Python thread competes for the GIL with the timing.
-        """
-        # The node's own CPU with no input (DDS housekeeping, its timer), so that the CPU per
-        # body-frame can also be given on top of it.
-        idle_start, idle_cpu = time.perf_counter(), cpu_seconds(node_pid)
-        self.spin_for(idle)
-        idle_rate = (cpu_seconds(node_pid) - idle_cpu) / (time.perf_counter() - idle_start)
-        period = 1.0 / RATE
-        start = time.perf_counter()
-        n_warm = int(warmup * RATE)
-        n_total = n_warm + int(self.seconds * RATE)
-        for i in range(n_total):
-            if i == n_warm:
-                self.measure_from_ns = time.time_ns()
-                self.measuring = True
-                measure_start = time.perf_counter()
-                cpu_start = cpu_seconds(node_pid)
-                load_start = os.getloadavg()[0]
-            delay = start + i * period - time.perf_counter()
-            if delay > 0:
-                self.spin_for(delay)
-            stamp = time.time_ns()
-            for msg in self.messages[i]:
-                self.tf.publish(msg.stamped(stamp))
-            self.last_sent_ns = stamp
-        elapsed = time.perf_counter() - measure_start
-        sent = n_total - n_warm
-        self.spin_for(0.5)  # the last answers
-        self.measuring = False
-        cpu = cpu_seconds(node_pid) - cpu_start
-        # Output rate on the stamps the node echoes: answered frames per second of input.
-        rates = [(len(s) - 1) / ((max(s) - min(s)) * 1e-9) for s in self.received.values()
-                 if len(s) > 1 and max(s) > min(s)]
-        answered = [len(s) / sent for s in self.received.values()]
-        result = {'bodies': self.n_bodies, 'seconds': round(elapsed, 3),
-                  'input_rate_hz': round((sent - 1) / elapsed, 3),
-                  'output_rate_hz_per_body': float(np.mean(rates)) if rates else 0.0,
-                  'answered_fraction': float(np.mean(answered)) if answered else 0.0,
-                  'bodies_seen': len(self.received),
-                  'late_frames': int(np.count_nonzero(np.asarray(self.latencies) > 1e3 / RATE)),
-                  'load_average_1min': [round(load_start, 2), round(os.getloadavg()[0], 2)]}
-        body_frames = sum(len(s) for s in self.received.values())
-        result['node_cpu_ms_per_body_frame'] = cpu * 1e3 / body_frames if body_frames else 0.0
-        result['node_idle_cpu_ms_per_s'] = idle_rate * 1e3
-        result['node_cpu_ms_per_body_frame_above_idle'] = (
-            max(cpu - idle_rate * elapsed, 0.0) * 1e3 / body_frames if body_frames else 0.0)
-        result['tf_to_joint_state'] = percentile_summary(self.latencies)
-        result['node_processing'] = percentile_summary(self.processing)
-        return result
-
-
 def start_node(model_path, log, max_bodies: int = 6):
     """Start finger_synth_node with the package defaults, this model and ``max_bodies``."""
     config = Path(__file__).resolve().parents[2] / 'config' / 'finger_synth.yaml'
     return start_node_process('finger_synth.nodes.finger_synth_node', log,
                               {'model_path': model_path, 'max_bodies': max(6, max_bodies)},
                               [config] if config.is_file() else [])
-
-
-def wait_matched(probe, timeout=30.0, settle=0.25) -> bool:
-    """
-    Wait until the node's /tf reader and JointState writer are matched with the probe's.
-
-    Matched, not only discovered: a writer sends nothing to a reader it has not matched yet
-    (the first frames of a loaded machine were lost that way). ``settle`` seconds more let
-    the writer's side of the match catch up with the reader's.
-    """
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        writers = [s.get_publisher_count() for s in probe.node.subscriptions
-                   if s.topic_name == '/finger_joint_states']
-        if probe.tf.get_subscription_count() > 0 and writers and min(writers) > 0:
-            time.sleep(settle)
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def format_table(results) -> str:
@@ -460,22 +235,19 @@ def main(argv=None) -> int:
     os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
     with tempfile.TemporaryDirectory() as scratch:
         model = args.model or synthetic_model(Path(scratch) / 'synthetic.npz')
-        context = rclpy.context.Context()
-        rclpy.init(context=context)
         results = []
         try:
-            for n_burners in args.burners:
-                for n_bodies in args.bodies:
-                    result = run_one(context, model, n_bodies, n_burners, args,
-                                     Path(scratch) / f'node_{n_bodies}_{n_burners}.log')
-                    if result is None:
-                        return 1
-                    results.append(result)
+            with probe_context() as context:
+                for n_burners in args.burners:
+                    for n_bodies in args.bodies:
+                        result = run_one(context, model, n_bodies, n_burners, args,
+                                         Path(scratch) / f'node_{n_bodies}_{n_burners}.log')
+                        if result is None:
+                            return 1
+                        results.append(result)
         except SetupError as error:  # an unreadable --model, met by the in-process timing
             print(f'latency_bench: error: --model: {error}', file=sys.stderr)
             return 2
-        finally:
-            rclpy.shutdown(context=context)
     report = {'model': str(args.model or 'synthetic'), 'rate_hz': RATE,
               'blas_threads': os.environ.get('OPENBLAS_NUM_THREADS', 'unset'),
               'tf_layout': args.tf_layout,
