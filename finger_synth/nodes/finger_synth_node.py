@@ -85,8 +85,6 @@ class FingerSynthNode(Node):
         self.create_subscription(TFMessage, '/tf', self._on_tf, TF_QOS, raw=True)
         self.create_timer(1.0 / values['fallback_rate'], self._on_timer)
         self.published = 0
-        self._started = time.perf_counter()  # when the running callback began
-        self._statuses = DiagnosticArray()  # the statuses its results gathered
         hands = ', '.join(self.synthesizer.config.sides)
         self.get_logger().info(
             f"model {values['model_path']} ({hands}); listening to /tf under "
@@ -104,36 +102,35 @@ class FingerSynthNode(Node):
 
     # -- callbacks ------------------------------------------------------------------------
     def _on_tf(self, data: bytes):
-        self._started = time.perf_counter()
-        self._statuses = DiagnosticArray()
+        started, statuses = time.perf_counter(), DiagnosticArray()
         try:
             transforms = read_tf(data)
             # Absurd numbers (inf, 1e300) are input faults the core turns into invalid frames;
             # numpy's warnings about them would only flood the log.
             with np.errstate(all='ignore'):
-                step = self.synthesizer.process(transforms, self.get_clock().now().nanoseconds,
-                                                deliver=self._send)
+                step = self.synthesizer.process(
+                    transforms, self.get_clock().now().nanoseconds,
+                    deliver=lambda result: self._send(result, started, statuses))
         except Exception as error:  # noqa: B902 - the node must outlive any bad message
             self._warn('internal', f'TF message skipped: {type(error).__name__}: {error}')
             return
-        self._finish(step)
+        self._finish(step, statuses)
 
     def _on_timer(self):
-        self._started = time.perf_counter()
-        self._statuses = DiagnosticArray()
+        started, statuses = time.perf_counter(), DiagnosticArray()
         try:
             with np.errstate(all='ignore'):
-                step = self.synthesizer.tick(self.get_clock().now().nanoseconds)
+                step = self.synthesizer.tick(
+                    self.get_clock().now().nanoseconds,
+                    deliver=lambda result: self._send(result, started, statuses))
         except Exception as error:  # noqa: B902 - the node must outlive any bad state
             self._warn('internal', f'tick failed: {type(error).__name__}: {error}')
             return
-        for result in step.results:
-            self._send(result)
-        self._finish(step)
+        self._finish(step, statuses)
 
     # -- output ---------------------------------------------------------------------------
-    def _send(self, result):
-        """Publish one body's JointState now; its status waits for the end of the call."""
+    def _send(self, result, started: float, statuses: DiagnosticArray):
+        """Publish one body's JointState now; add its status to the call's ``statuses``."""
         message = self._bodies.message(result.body_id, result.names)
         data = message.fill(result.stamp_ns, result.positions)
         self._publisher.publish(data)
@@ -147,15 +144,15 @@ class FingerSynthNode(Node):
                                         frame_id=message.frame_id)
         now = time.perf_counter()
         if self._status_due.due(result, now):
-            self._statuses.status.append(status_message(result, now - self._started))
+            statuses.status.append(status_message(result, now - started))
 
-    def _finish(self, step):
+    def _finish(self, step, statuses: DiagnosticArray):
         """Log the call's notices and publish the statuses its results gathered."""
         for notice in step.notices:
             self._report(notice)
-        if self._statuses.status:
-            self._statuses.header.stamp = self.get_clock().now().to_msg()
-            self._status.publish(self._statuses)
+        if statuses.status:
+            statuses.header.stamp = self.get_clock().now().to_msg()
+            self._status.publish(statuses)
 
     def _report(self, notice):
         who = f'body {notice.body_id}: ' if notice.body_id >= 0 else ''

@@ -212,9 +212,13 @@ class FingerSynthesizer:
         self._run(frames, receive_ns, step)
         return step
 
-    def tick(self, now_ns: int) -> Step:
-        """Handle quiet bodies at node-clock ``now_ns``: flush, fall back, drop."""
-        step = Step()
+    def tick(self, now_ns: int, deliver: Callable | None = None) -> Step:
+        """
+        Handle quiet bodies at node-clock ``now_ns``: flush, fall back, drop.
+
+        ``deliver`` as in :meth:`process`: called with each result as it is ready.
+        """
+        step = Step(deliver=deliver)
         wait_ns = int(round(self.config.incomplete_wait * 1e9))
         for body_id, since in self.assembler.quiet_bodies(now_ns, wait_ns):
             try:
@@ -234,7 +238,7 @@ class FingerSynthesizer:
                     policy = self.config.shaper.fallback.value
                     step.notices.append(Notice(NoticeKind.LOST, body_id, now_ns,
                                                f'not seen for {quiet:.2f} s: fallback {policy}'))
-                step.results.append(body.fall_back(now_ns))
+                step.add_result(body.fall_back(now_ns))
         return step
 
     def _run(self, frames: list, receive_ns: int, step: Step):
