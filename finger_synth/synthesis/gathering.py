@@ -37,7 +37,6 @@ cut out of the message's arrays. Anything else goes the transform-by-transform w
 the same frames.
 """
 
-from collections import OrderedDict
 import dataclasses
 import functools
 from typing import Iterable, NamedTuple
@@ -199,8 +198,8 @@ class FrameAssembler:
         self._completed: dict[int, tuple[int, set]] = {}
         # body id -> arrival (caller's clock, ns) of the last joint of its waiting frame
         self._last_joint_ns: dict[int, int] = {}
-        # TransformLayout -> _LayoutPlan, the most recent few
-        self._plans: OrderedDict = OrderedDict()
+        # TransformLayout -> _LayoutPlan, the most recently used few (layouts hash by identity)
+        self._plan = functools.lru_cache(maxsize=_MAX_PLANS)(self._make_plan)
 
     def add(self, transforms: Iterable[StampedTransform],
             receive_ns: int = 0) -> list[AssembledFrame]:
@@ -292,11 +291,8 @@ class FrameAssembler:
         self._last_joint_ns.pop(body_id, None)
         self._completed[body_id] = (stamp_ns, set(joints))
 
-    def _plan(self, layout: TransformLayout) -> _LayoutPlan:
-        plan = self._plans.get(layout)
-        if plan is not None:
-            self._plans.move_to_end(layout)
-            return plan
+    def _make_plan(self, layout: TransformLayout) -> _LayoutPlan:
+        """Which rows of ``layout`` are which body's joints (``self._plan`` caches it)."""
         rows: dict[int, list] = {}
         foreign: dict[str, int] = {}
         duplicate = False
@@ -317,11 +313,7 @@ class FrameAssembler:
                     np.array([_SNAKE_INDEX[n] for n in names], dtype=int), frozenset(names),
                     self.required_joints <= joints.keys()))
             bodies = tuple(bodies)
-        plan = _LayoutPlan(bodies, foreign)
-        self._plans[layout] = plan
-        if len(self._plans) > _MAX_PLANS:
-            self._plans.popitem(last=False)
-        return plan
+        return _LayoutPlan(bodies, foreign)
 
     def quiet_bodies(self, now_ns: int, wait_ns: int) -> list[tuple[int, int]]:
         """
