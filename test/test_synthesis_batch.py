@@ -18,10 +18,10 @@ import dataclasses
 from types import SimpleNamespace
 
 from finger_synth.evaluation.synthetic import make_synthetic_hhmm, waving_frames
-from finger_synth.learn.estimator import FingerEstimator
 from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.model import FingerModel
 from finger_synth.motion.finger_angles import joint_names
+from finger_synth.synthesis import body as body_module
 from finger_synth.synthesis.body import begin_bodies, NoticeKind
 from finger_synth.synthesis.gathering import AssembledFrame
 from finger_synth.synthesis.synthesizer import FingerSynthesizer, SynthesisConfig
@@ -95,13 +95,13 @@ def run(model, stream, layout):
 
 def test_one_step_for_all_bodies_equals_body_by_body(model, monkeypatch):
     batch_sizes = []
-    original = FingerEstimator.all_emissions
+    original = body_module.filter_hands
 
-    def counted(self, hand_frames):
+    def counted(estimators, hand_frames):
         batch_sizes.append(len(hand_frames))
-        return original(self, hand_frames)
+        return original(estimators, hand_frames)
 
-    monkeypatch.setattr(FingerEstimator, 'all_emissions', counted)
+    monkeypatch.setattr(body_module, 'filter_hands', counted)
     stream = hostile_stream()
     per_body, per_body_notices = run(model, stream, 'body')
     assert batch_sizes == []  # one body per call: nothing to share

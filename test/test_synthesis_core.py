@@ -312,7 +312,8 @@ def test_bodies_are_independent(model):
             by_body[r.body_id].append(r.positions)
     for body, frames in ((1, a), (2, b)):
         expected = np.concatenate([reference(model, frames, s) for s in SIDES], axis=1)
-        np.testing.assert_array_equal(np.array(by_body[body]), expected)
+        # Two bodies' hands run as one array step (learn.estimator_batch): equal to rounding.
+        np.testing.assert_allclose(np.array(by_body[body]), expected, rtol=0, atol=1e-12)
 
 
 def test_max_bodies_and_body_filter(model):

@@ -72,14 +72,12 @@ import math
 
 from finger_synth.learn.estimator_output import BatchOutput, EstimatorOutput
 from finger_synth.learn.hhmm import N_PHASES
-from finger_synth.learn.readout import CriticalFollower, pooled_regression
+from finger_synth.learn.readout import CriticalFollower, pooled_regression, SwitchSmoother
 from finger_synth.learn.ridge_readout import ridge_blend
 import numpy as np
 
 OUTPUT_MODES = ('likeliest', 'submodel', 'mixture')
 REGRESSION_MODES = (False, True, 'pooled')
-# (1 + r) exp(-r) < 1e-12 beyond this: the smoothing offset is dropped.
-_SETTLED_RATIO = 32.0
 # Above this share of states carrying mass, the emissions and read-out run over all states'
 # contiguous arrays (masking the rest) instead of gathering the active rows.
 _DENSE_SHARE = 0.25
@@ -190,13 +188,9 @@ class FingerEstimator:
     def reset(self):
         """Forget the past: the next frame starts from the initial distribution."""
         self._alpha = None
-        self._prediction = None  # (predicted, keep, n_active) of the next frame, once asked
         self._gap = 0
-        self._previous = None
         self._last_submodel = -1
-        self._offset = None
-        self._since_switch = 0
-        self._reentry = False
+        self._smoother = SwitchSmoother(self.smoothing)
         self._decision_phase = None
         self._decision_submodel = None
         self._follower = (CriticalFollower(self.follow_time, self.follow_feedforward)
@@ -216,7 +210,7 @@ class FingerEstimator:
         return posterior
 
     # ------------------------------------------------------------------ per frame
-    def filter(self, h, all_emissions=None):  # noqa: A003 - the name the contract and XMM use
+    def filter(self, h):  # noqa: A003 - the name the contract and XMM use
         """
         Consume one hand frame and return the estimate.
 
@@ -224,9 +218,6 @@ class FingerEstimator:
         ----------
         h
             (H,) hand features; any non-finite value marks the frame missing.
-        all_emissions
-            optional (S,) :meth:`all_emissions` row of ``h``, used where the frame takes the
-            all-state path (:meth:`wants_all_emissions`); computed here when None.
 
         Returns
         -------
@@ -244,13 +235,11 @@ class FingerEstimator:
             return self._missing()
         model = self._model
         predicted, keep, n_active = self._predicted()
-        self._prediction = None
         if n_active > _DENSE_SHARE * model.n_states_:
             # Most states carry mass: contiguous all-state kernels, pruned states masked.
             with np.errstate(divide='ignore'):
                 weights = np.log(predicted)
-            weights += (model.emission_log_likelihood(h) if all_emissions is None
-                        else all_emissions)
+            weights += model.emission_log_likelihood(h)
             if n_active < model.n_states_:
                 weights[~keep] = -np.inf
             active = None
@@ -274,36 +263,20 @@ class FingerEstimator:
         self._gap = 0
         return self._read_out(h, active, n_active, float(peak + math.log(total)), valid=True)
 
-    def wants_all_emissions(self):
-        """Return whether the next finite frame evaluates the emissions of all states."""
-        return self._predicted()[2] > _DENSE_SHARE * self._model.n_states_
-
-    def all_emissions(self, hand_frames):
-        """
-        Return the (B, S) log-densities of all states at (B, H) finite ``hand_frames``.
-
-        One pass over the emission factors for all B (hands of one model, each then given its
-        row by ``filter(h, all_emissions=row)`` where :meth:`wants_all_emissions`).
-        """
-        return self._model.emission_log_likelihood(np.asarray(hand_frames, dtype=np.float64))
-
     def _predicted(self):
-        """(S,) prediction, the states above the prune threshold and their count, kept."""
-        if self._prediction is None:
-            model = self._model
-            predicted = (model.state_startprob_ if self._alpha is None
-                         else model.predict_step(self._alpha))
-            keep = predicted > self.prune_threshold
-            if not keep.any():
-                keep = predicted > 0
-            self._prediction = (predicted, keep, int(np.count_nonzero(keep)))
-        return self._prediction
+        """(S,) prediction, the states above the prune threshold and their count."""
+        model = self._model
+        predicted = (model.state_startprob_ if self._alpha is None
+                     else model.predict_step(self._alpha))
+        keep = predicted > self.prune_threshold
+        if not keep.any():
+            keep = predicted > 0
+        return predicted, keep, int(np.count_nonzero(keep))
 
     def _missing(self):
-        self._prediction = None
         self._gap += 1
         # Whatever the output does next starts from the held value (no velocity carried over).
-        self._reentry = True
+        self._smoother.reentry = True
         if self._alpha is not None and self._gap > self.max_gap:
             self._alpha = None
             self._decision_phase = None
@@ -352,14 +325,9 @@ class FingerEstimator:
                 target = self._block_output(h, alpha, phase, first, stop)
             else:
                 target = self._sparse_output(h, alpha, active, phase, first, stop)
-            fingers = self._smooth(target, switched=(submodel != self._last_submodel))
-            if self._follower is not None:
-                fingers = self._follower.update(fingers)
-            if self._ridge is not None:
-                fingers = self._ridge.mix(h, fingers)
-            self._last_submodel = submodel
+            fingers = self._shape_output(h, target, submodel)
         else:
-            held = self._previous
+            held = self._smoother.previous
             if self._follower is not None and self._follower.position is not None:
                 held = self._follower.hold()
             fingers = held.copy() if held is not None else self.relaxed_pose.copy()
@@ -371,6 +339,16 @@ class FingerEstimator:
             label=str(model.submodel_label_[submodel]), progress=progress,
             log_likelihood=log_likelihood, valid=valid,
             submodel_posterior=submodel_posterior, n_active=n_active)
+
+    def _shape_output(self, h, target, submodel):
+        """(F,) fingers of a valid frame from its eq. 9 ``target``: smoothing, follower, ridge."""
+        fingers = self._smoother.update(target, switched=(submodel != self._last_submodel))
+        if self._follower is not None:
+            fingers = self._follower.update(fingers)
+        if self._ridge is not None:
+            fingers = self._ridge.mix(h, fingers)
+        self._last_submodel = submodel
+        return fingers
 
     def _sparse_output(self, h, alpha, active, phase, first, stop):
         """Eq. 9 over the chosen states among the few ``active`` ones (gathered rows)."""
@@ -441,24 +419,6 @@ class FingerEstimator:
             self._decision_phase += rate * (phase_posterior - self._decision_phase)
             self._decision_submodel += rate * (submodel_posterior - self._decision_submodel)
         return self._decision_phase, self._decision_submodel
-
-    def _smooth(self, target, switched):
-        """Critically damped decay of the output offset after a switch (no added latency)."""
-        if self.smoothing > 0 and self._previous is not None and (switched or self._reentry):
-            self._offset = self._previous - target
-            # Decay starts on the switch frame itself: the output already moves toward the
-            # new target, so the smoother never holds a frame.
-            self._since_switch = 1
-        self._reentry = False
-        output = target
-        if self._offset is not None:
-            ratio = self._since_switch / self.smoothing
-            output = target + self._offset * ((1 + ratio) * math.exp(-ratio))
-            self._since_switch += 1
-            if ratio > _SETTLED_RATIO:
-                self._offset = None
-        self._previous = output
-        return output.copy()
 
     # ------------------------------------------------------------------ convenience
     def filter_batch(self, hand_features):

@@ -287,6 +287,10 @@ class HierarchicalHMM(HHMMHyperparameters):
         """Return the (S,) prediction ``alpha @ A`` of (S,) ``alpha`` without forming A."""
         return self._transitions.predict(alpha)
 
+    def predict_rows(self, alphas):
+        """Return the (B, S) predictions of (B, S) ``alphas``, one :meth:`predict_step` each."""
+        return self._transitions.predict_rows(alphas)
+
     def emission_log_likelihood(self, h, states=None):
         """
         Log-density of the hand marginal of each state at one hand frame.
@@ -316,6 +320,15 @@ class HierarchicalHMM(HHMMHyperparameters):
         """
         return self._regression.weighted_mean(h, weight, start)
 
+    def weighted_conditional_mean_rows(self, hand_frames, weights):
+        """
+        Return the (B, F) sums of (B, S) ``weights`` times all states' finger means.
+
+        At (B, H) ``hand_frames``, one row per frame (:meth:`weighted_conditional_mean` of
+        each row over all states); radians, not normalised by the weight sums.
+        """
+        return self._regression.weighted_mean_rows(hand_frames, weights)
+
     def conditional_means(self, h, states):
         """Return the (n, F) finger means ``offsets_ + gains_ @ h`` of n ``states`` (eq. 6)."""
         return self._regression.means(h, states)
@@ -327,7 +340,8 @@ class HierarchicalHMM(HHMMHyperparameters):
         The recursion is equivariant under a reordering of sub-models, so an estimator may run
         on the sorted model and map indices back. Models trained by ``train`` are sorted
         already (chains are built phase by phase): then ``self`` is returned and nothing is
-        copied; otherwise the per-state arrays are copied once (without ``covariances_``).
+        copied; otherwise the per-state arrays are copied once (without ``covariances_``; the
+        ridge read-out is carried over).
 
         Returns
         -------
@@ -357,7 +371,8 @@ class HierarchicalHMM(HHMMHyperparameters):
             startprob=self.startprob_[order], means=np.take(self.means_, states, axis=0),
             covariances=None, hand_covariances=hand_cov,
             gains=np.take(self.gains_, gain_index, axis=0),
-            offsets=np.take(self.offsets_, states, axis=0))
+            offsets=np.take(self.offsets_, states, axis=0),
+            readout_gain=self.readout_gain_, readout_offset=self.readout_offset_)
         return model, order, states
 
     def dense_transmat(self):

@@ -82,6 +82,29 @@ class FingerRegression:
             gain = per_submodel @ self._gains[first:last].reshape(last - first, -1)
         return target + gain.reshape(self._n_finger, self._n_hand) @ h
 
+    def weighted_mean_rows(self, hand_frames, weights):
+        """
+        :meth:`weighted_mean` over all states for B frames at once.
+
+        Parameters
+        ----------
+        hand_frames
+            (B, H) hand features.
+        weights
+            (B, S) weights of every state (zeros allowed).
+
+        Returns
+        -------
+        (B, F) weighted finger means (radians; not normalised by the weight sums).
+
+        """
+        target = weights @ self._offsets
+        if self._per_submodel:
+            weights = np.add.reduceat(weights, self._submodel_start, axis=1)
+        gain = (weights @ self._gains.reshape(len(self._gains), -1)).reshape(
+            -1, self._n_finger, self._n_hand)
+        return target + np.einsum('bfh,bh->bf', gain, hand_frames)
+
     def means(self, h, states):
         """
         Conditional finger means of some states.

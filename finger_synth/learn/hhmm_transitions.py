@@ -103,6 +103,8 @@ class BandedTransitions:
         self._advance[last] = 0.0
         self._advance_head = np.ascontiguousarray(self._advance[:-1])
         self._exit = np.full(submodel_length.size, exit_p)
+        # (K, 5) one-hot of each sub-model's phase: the exit aggregation of many rows at once.
+        self._phase_of_submodel = np.eye(N_PHASES)[submodel_phase]
         self._entry = _entry_matrix(transmat, submodel_phase, startprob)
         start = np.zeros(n_states)
         start[submodel_start] = startprob
@@ -128,6 +130,27 @@ class BandedTransitions:
         exit_mass = alpha[self._last_state] * self._exit
         phase_exit = np.bincount(self._submodel_phase, exit_mass, minlength=N_PHASES)
         predicted[self._submodel_start] += phase_exit @ self._entry
+        return predicted
+
+    def predict_rows(self, alphas):
+        """
+        :meth:`predict` of B rows at once.
+
+        Parameters
+        ----------
+        alphas
+            (B, S) state probabilities, one row per recursion.
+
+        Returns
+        -------
+        (B, S) predicted probabilities; each row equals :meth:`predict` of it up to rounding
+        (the exit mass is summed per phase by a product, not by ``bincount``).
+
+        """
+        predicted = alphas * self._stay
+        predicted[:, 1:] += alphas[:, :-1] * self._advance_head
+        phase_exit = (alphas[:, self._last_state] * self._exit) @ self._phase_of_submodel
+        predicted[:, self._submodel_start] += phase_exit @ self._entry
         return predicted
 
     def dense(self):

@@ -16,13 +16,59 @@
 Read-out pieces of the online estimator that stand on their own.
 
 :func:`pooled_regression`: one finger-on-hand gain shared by every state (the ``'pooled'``
-regression of :class:`~finger_synth.learn.estimator.FingerEstimator`); :class:`CriticalFollower`:
+regression of :class:`~finger_synth.learn.estimator.FingerEstimator`); :class:`SwitchSmoother`:
+the decaying offset after a switch of its ``smoothing`` option; :class:`CriticalFollower`:
 the critically damped output follower of its ``follow_time`` option.
 """
 
 import math
 
 import numpy as np
+
+# (1 + r) exp(-r) < 1e-12 beyond this: the smoothing offset is dropped.
+_SETTLED_RATIO = 32.0
+
+
+class SwitchSmoother:
+    """
+    Critically damped decay of the output offset after a switch (no added latency).
+
+    On a switch of the likeliest sub-model (or the first valid frame after missing ones) the
+    offset ``offset_0 = y_{t-1} - target_t`` between the previous output and the new target is
+    carried and decays as ``y_{t+k-1} = target_{t+k-1} + offset_0 (1 + k / tau) exp(-k / tau)``
+    for k = 1, 2, ... with ``tau = time_constant`` frames (0: no smoothing); the target itself
+    is never delayed.
+    """
+
+    def __init__(self, time_constant):
+        """Store ``time_constant`` (frames, >= 0) and start with no history."""
+        self.time_constant = float(time_constant)
+        self.previous = None  # the last output, (F,) radians
+        self.reentry = False  # set by a missing frame: the next valid one starts a decay
+        self._offset = None
+        self._since_switch = 0
+
+    def update(self, target, switched):
+        """
+        Return the (F,) output for this frame's (F,) ``target`` (radians).
+
+        ``switched``: the likeliest sub-model differs from the previous frame's.
+        """
+        if self.time_constant > 0 and self.previous is not None and (switched or self.reentry):
+            self._offset = self.previous - target
+            # Decay starts on the switch frame itself: the output already moves toward the
+            # new target, so the smoother never holds a frame.
+            self._since_switch = 1
+        self.reentry = False
+        output = target
+        if self._offset is not None:
+            ratio = self._since_switch / self.time_constant
+            output = target + self._offset * ((1 + ratio) * math.exp(-ratio))
+            self._since_switch += 1
+            if ratio > _SETTLED_RATIO:
+                self._offset = None
+        self.previous = output
+        return output.copy()
 
 
 class CriticalFollower:
@@ -88,6 +134,44 @@ class CriticalFollower:
         self._velocity = np.zeros_like(self.position)
         self._target = self.position.copy()
         return self.position.copy()
+
+
+def follow_many(followers, targets):
+    """
+    :meth:`CriticalFollower.update` of several followers of one time constant at once.
+
+    Parameters
+    ----------
+    followers
+        B CriticalFollowers of equal ``rate`` and ``feedforward``.
+    targets
+        (B, F) this frame's targets (radians), one row per follower.
+
+    Returns
+    -------
+    (B, F) outputs; row b is exactly ``followers[b].update(targets[b])`` (the same operations
+    element by element), and each follower's state moves as that call would move it.
+
+    """
+    targets = np.array(targets, dtype=float)
+    if any(f.position is None for f in followers):
+        return np.array([f.update(t) for f, t in zip(followers, targets)])
+    first = followers[0]
+    w = first.rate
+    previous = np.array([f._target for f in followers])
+    ramp = targets - previous
+    settled = -2.0 * (1.0 - first.feedforward) * ramp / w
+    z = np.array([f.position for f in followers]) - previous - settled
+    z_rate = np.array([f._velocity for f in followers]) - ramp
+    kick = z_rate + w * z
+    decay = math.exp(-w)
+    position = targets + settled + (z + kick) * decay
+    velocity = ramp + (z_rate - w * kick) * decay
+    for b, follower in enumerate(followers):
+        follower.position = position[b]
+        follower._velocity = velocity[b]
+        follower._target = targets[b]
+    return position.copy()
 
 
 def pooled_regression(hhmm):

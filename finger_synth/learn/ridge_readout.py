@@ -36,7 +36,7 @@ offset are stored with the hand's model (``readout_gain``, ``readout_offset``), 
 """
 
 from finger_synth.learn.features import hand_features
-from finger_synth.learn.readout import CriticalFollower
+from finger_synth.learn.readout import CriticalFollower, follow_many
 from finger_synth.sensor.simulator import SensorNoise, SimulatedSensor
 import numpy as np
 
@@ -237,6 +237,34 @@ class RidgeBlend:
         if self._follower is not None:
             self._last = self._follower.hold()
         return (1.0 - self.blend) * fingers + self.blend * self._last
+
+
+def mix_many(blends, hand_frames, fingers):
+    """
+    :meth:`RidgeBlend.mix` of several blends of one read-out at once.
+
+    Parameters
+    ----------
+    blends
+        B RidgeBlends of one gain, offset, blend and follow time (the hands of one model).
+    hand_frames : np.ndarray, shape (B, H)
+        Each frame's hand features (finite).
+    fingers : np.ndarray, shape (B, F)
+        The HHMM's outputs, radians.
+
+    Returns
+    -------
+    np.ndarray, shape (B, F): the blended outputs (each row that blend's ``mix`` up to
+    rounding: the ridge estimates are one product).
+
+    """
+    first = blends[0]
+    ridge = hand_frames @ first.gain.T + first.offset
+    if first._follower is not None:
+        ridge = follow_many([b._follower for b in blends], ridge)
+    for blend, row in zip(blends, ridge):
+        blend._last = row
+    return (1.0 - first.blend) * fingers + first.blend * ridge
 
 
 def ridge_blend(hhmm, blend, follow_time=RIDGE_FOLLOW_TIME):

@@ -27,6 +27,7 @@ import dataclasses
 import enum
 from typing import Any, NamedTuple
 
+from finger_synth.learn.estimator_batch import batch_key, filter_hands
 from finger_synth.learn.feature_streams import update_body_streams
 from finger_synth.synthesis.easing import Mode, OutputShaper
 from finger_synth.synthesis.gathering import AssembledFrame
@@ -118,26 +119,30 @@ class HandPipeline:
             self.shaper.reset()
 
     def step(self, features, frame: AssembledFrame, failure: str = '',
-             all_emissions=None) -> tuple[HandResult, str]:
+             estimate=None) -> tuple[HandResult, str]:
         """
         Run one frame's (n_hand,) ``features``; return the result and '' or why it was invalid.
 
         ``failure`` says why the features could not be computed (``features`` is then unused);
-        ``all_emissions`` is the estimator's (S,) all-state emissions of ``features`` when the
-        caller computed them with other hands' (:func:`shared_emissions`), else None.
+        ``estimate`` is the estimator's output for ``features`` when the caller ran it with
+        other hands' (:func:`shared_estimates`), or the error that run raised; None runs the
+        estimator here.
         """
         problem = failure
-        estimate = None
         valid = False
         fingers = self.shaper.relaxed_pose
         if not failure:
             try:
-                estimate = self.estimator.filter(features, all_emissions=all_emissions)
+                if estimate is None:
+                    estimate = self.estimator.filter(features)
+                elif isinstance(estimate, Exception):
+                    raise estimate
                 fingers = self._clip(np.asarray(estimate.fingers, dtype=float))
                 valid = bool(estimate.valid)
                 if not valid:
                     problem = 'missing joints' if not frame.complete else 'non-finite features'
             except NUMERICAL_ERRORS as error:
+                estimate = None
                 problem = f'{type(error).__name__}: {error}'
         pose, mode = self.shaper.update(fingers, valid, frame.stamp_ns * 1e-9)
         return HandResult(self.side, pose, mode, estimate), problem
@@ -162,9 +167,9 @@ class StartedFrame(NamedTuple):
     failure: str  # why the features could not be computed, '' when they could
 
 
-def shared_emissions(started: list) -> dict:
+def shared_estimates(started: list) -> dict:
     """
-    All-state emissions of several bodies' hands, one pass per model for those that share one.
+    Return the estimates of several bodies' hands, one array step per model they share.
 
     Parameters
     ----------
@@ -173,27 +178,30 @@ def shared_emissions(started: list) -> dict:
 
     Returns
     -------
-    ``{body_id: {side: (S,) emissions}}`` for the hands whose estimator evaluates all states
-    on this frame (``wants_all_emissions``) and whose model at least one other such hand
-    shares; every other hand computes its own emissions in ``filter``.
+    ``{body_id: {side: EstimatorOutput}}`` for the hands whose estimator shares its
+    :func:`~finger_synth.learn.estimator_batch.batch_key` with another hand of ``started``
+    (:func:`~finger_synth.learn.estimator_batch.filter_hands`, outputs within 1e-12 of each
+    hand's own ``filter``); the value is the error instead where that step raised. Every other
+    hand runs its own ``filter`` in :meth:`BodySynthesizer.finish`.
 
     """
-    groups = {}  # model -> [(body id, side, estimator, row)]
+    groups = {}  # batch key -> [(body id, side, estimator, row)]
     for body, frame in started:
         if frame.failure:
             continue
         for (side, hand), row in zip(body.hands.items(), frame.rows):
-            estimator = hand.estimator
-            if np.isfinite(row).all() and estimator.wants_all_emissions():
-                groups.setdefault(id(estimator.hhmm), []).append(
-                    (body.body_id, side, estimator, row))
+            groups.setdefault(batch_key(hand.estimator), []).append(
+                (body.body_id, side, hand.estimator, row))
     shared = {}
     for members in groups.values():
         if len(members) < 2:
             continue
-        rows = members[0][2].all_emissions(np.stack([m[3] for m in members]))
-        for (body_id, side, _, _), emissions in zip(members, rows):
-            shared.setdefault(body_id, {})[side] = emissions
+        try:
+            outputs = filter_hands([m[2] for m in members], np.stack([m[3] for m in members]))
+        except NUMERICAL_ERRORS as error:
+            outputs = [error] * len(members)
+        for (body_id, side, _, _), output in zip(members, outputs):
+            shared.setdefault(body_id, {})[side] = output
     return shared
 
 
@@ -307,18 +315,18 @@ class BodySynthesizer:
         return True, notices
 
     def finish(self, started: 'StartedFrame', notices: list,
-               all_emissions: dict | None = None) -> tuple[BodyResult, list]:
+               estimates: dict | None = None) -> tuple[BodyResult, list]:
         """
-        Second half of :meth:`process`: every hand's estimator and shaper.
+        Second half of a frame (after :meth:`begin`): every hand's estimator and shaper.
 
-        ``all_emissions`` maps a side to its estimator's all-state emissions of this frame
-        (:func:`shared_emissions`); the other hands compute their own.
+        ``estimates`` maps a side to its estimate of this frame when it was run with other
+        bodies' hands (:func:`shared_estimates`); the other hands run their own.
         """
         frame, stamp = started.frame, started.frame.stamp_ns
-        all_emissions = all_emissions or {}
+        estimates = estimates or {}
         results = {}
         for (side, hand), row in zip(self.hands.items(), started.rows):
-            result, problem = hand.step(row, frame, started.failure, all_emissions.get(side))
+            result, problem = hand.step(row, frame, started.failure, estimates.get(side))
             results[side] = result
             if problem:
                 notices.append(Notice(NoticeKind.INVALID, self.body_id, stamp,

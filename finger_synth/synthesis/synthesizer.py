@@ -33,7 +33,7 @@ from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.kinect import JOINT_INDEX, SNAKE_NAMES
 from finger_synth.synthesis.body import (begin_bodies, BodySynthesizer, HandPipeline, Notice,
-                                         NoticeKind, shared_emissions)
+                                         NoticeKind, shared_estimates)
 from finger_synth.synthesis.easing import OutputShaper, ShaperConfig
 from finger_synth.synthesis.gathering import FrameAssembler, StampedTransform
 
@@ -119,7 +119,7 @@ class Step:
     What one call produced: results to publish (in order) and notices to log.
 
     ``deliver``, when given, is called with each result as it is added, before the next
-    body's estimators run (:meth:`FingerSynthesizer.process`).
+    body's output is shaped (:meth:`FingerSynthesizer.process`).
     """
 
     results: list = dataclasses.field(default_factory=list)
@@ -192,8 +192,9 @@ class FingerSynthesizer:
         Take one TF message's transforms, arrived at node-clock ``receive_ns``.
 
         ``deliver(result)`` is called with each body's result as soon as it is ready (the node
-        publishes it then: with several bodies in one message, a body's answer does not wait
-        for the estimators of the bodies after it); the returned Step holds them all too.
+        publishes it then): with several bodies in one message their estimators run as one
+        array step, and then a body's answer does not wait for the shaping of the bodies after
+        it. The returned Step holds them all too.
         """
         step = Step(deliver=deliver)
         try:
@@ -245,8 +246,8 @@ class FingerSynthesizer:
         """
         Run frames of several bodies as one step per batch of distinct bodies.
 
-        The hands of a batch that evaluate all states get their emissions from one pass per
-        model (:func:`~finger_synth.synthesis.body.shared_emissions`); a body's second frame
+        The hands of a batch that share a model run their estimators as one array step
+        (:func:`~finger_synth.synthesis.body.shared_estimates`); a body's second frame
         in one call starts the next batch, as it needs the first one's recursion. Results and
         notices come out in frame order, as frame by frame.
         """
@@ -273,7 +274,7 @@ class FingerSynthesizer:
             entry[2].extend(notices)
         shared = {}
         if len(frames) > 1:
-            shared = shared_emissions([(body, begun) for body, begun, _ in started
+            shared = shared_estimates([(body, begun) for body, begun, _ in started
                                        if begun is not None])
         for body, begun, notices in started:
             if begun is not None:
