@@ -203,6 +203,12 @@ def frame_from_transforms(transforms: Iterable[Sequence], body_id: int,
                                    rotations, tracking)
 
 
+_NO_POSITIONS = np.full((len(JOINTS), 3), np.nan)
+_NO_ORIENTATIONS = np.full((len(JOINTS), 4), np.nan)
+_NOT_TRACKED = np.full(len(JOINTS), TrackingState.NOT_TRACKED, dtype=np.int8)
+_NO_ORIENTATION = ~np.asarray(HAS_ORIENTATION, dtype=bool)
+
+
 def frame_from_joint_arrays(joint_index: np.ndarray, translations: np.ndarray | None,
                             body_id: int, time: float = float('nan'),
                             rotations: np.ndarray | None = None,
@@ -231,9 +237,10 @@ def frame_from_joint_arrays(joint_index: np.ndarray, translations: np.ndarray | 
 
     """
     n = len(JOINTS)
-    positions = np.full((n, 3), np.nan)
-    orientations = np.full((n, 4), np.nan)
-    states = np.full(n, TrackingState.NOT_TRACKED, dtype=np.int8)
+    # Copies of fixed blanks: np.full's Python-level set-up cost more than the filling.
+    positions = _NO_POSITIONS.copy()
+    orientations = _NO_ORIENTATIONS.copy()
+    states = _NOT_TRACKED.copy()
     idx = np.asarray(joint_index, dtype=int)
     if idx.size:
         positions[idx] = _ros_to_camera_positions(translations)
@@ -244,7 +251,7 @@ def frame_from_joint_arrays(joint_index: np.ndarray, translations: np.ndarray | 
             given = np.asarray(tracking, dtype=np.int8).reshape(n)
             states[idx] = np.where(given[idx] == TrackingState.NOT_TRACKED,
                                    TrackingState.INFERRED, given[idx])
-    orientations[~np.asarray(HAS_ORIENTATION, dtype=bool)] = np.nan
+    orientations[_NO_ORIENTATION] = np.nan
     return SensorFrame(time=float(time), positions=positions, orientations=orientations,
                        tracking=states, body_id=int(body_id))
 
