@@ -24,7 +24,7 @@ finger_synth_node:
     # defaults (finger_synth.learn.readout_defaults.READOUT).
     estimator_output: mixture
     estimator_regression: none
-    switch_smoothing: 1.0
+    switch_smoothing: 0.0
     # Critically damped follower of the estimator's output, frames (0: none), and the share of
     # the target's velocity fed forward into it (1: no lag on a ramp).
     follow_time: 3.0

@@ -29,11 +29,13 @@ The node names the regression by a word, since a ROS parameter has one type:
 # split_labels, it had a lower error than the likeliest sub-model's states alone on three of
 # the four corpora and on both real takes), their plain finger means (the per-state
 # regression on h_t passed sensor jitter through its gains: three times the jerk for no
-# accuracy), a one-frame switch smoothing, a critically damped follower with full feed-forward
-# (it bounds the jerk of each step and follows a ramp without lag), and 0.4 of the output from
-# the ridge read-out (learn.ridge_readout; lower error on both real takes and all four
-# generated corpora).
-READOUT = {'output': 'mixture', 'smoothing': 1.0, 'regression': False,
+# accuracy), no switch smoothing (the follower bounds the jerk of a switch on its own; the
+# one-frame smoothing it replaced cost a frame of lag on the joerg corpora and 0.07 to 0.09
+# deg on all four, for 0.05 and 0.11 deg on the real takes), a critically damped follower with
+# full feed-forward (it bounds the jerk of each step and follows a ramp without lag), and 0.4
+# of the output from the ridge read-out (learn.ridge_readout; lower error on both real takes
+# and all four generated corpora).
+READOUT = {'output': 'mixture', 'smoothing': 0.0, 'regression': False,
            'follow_time': 3.0, 'follow_feedforward': 1.0, 'readout_blend': 0.4}
 
 REGRESSION_MODES = {'none': False, 'state': True, 'pooled': 'pooled'}
