@@ -23,9 +23,11 @@ design), pruning, normalisation, the sub-model and phase posteriors, the decisio
 progress and eq. 9, and then the output tail: the switch smoothing hand by hand (a few
 scalars of state), the followers and the ridge blend as one step again.
 
-The numbers are those of ``filter`` up to rounding (within 1e-12 in the tests): every hand
-takes the all-state path, where ``filter`` gathers the active rows when few states carry mass,
-and some sums run in another order. A hand whose frame is missing (any non-finite feature) or
+The emissions are those of the states that carry mass in any of the hands (gathered rows of
+the design, one product for all B), or of all states when that union is more than half of
+them. The numbers are those of ``filter`` up to rounding (within 1e-12 in the tests): each
+hand's own path gathers or masks by its own count of active states, and some sums run in
+another order. A hand whose frame is missing (any non-finite feature) or
 whose emissions vanish everywhere goes through its own ``filter``, which handles it.
 
 This module is the estimator's companion: it reads and sets the estimator's recursion state
@@ -38,6 +40,10 @@ from finger_synth.learn.hhmm import N_PHASES
 from finger_synth.learn.readout import follow_many
 from finger_synth.learn.ridge_readout import mix_many
 import numpy as np
+
+# When the states that carry mass in any of the hands are at most this share of all, the
+# emissions are computed for those only (gathered rows of the design); above it, for all.
+_UNION_SHARE = 0.5
 
 
 def batch_key(estimator) -> tuple:
@@ -110,9 +116,15 @@ def _step(estimators, hand_frames):
         # As filter: with every prediction under the threshold, the states that carry any.
         keep[dead] = predicted[dead] > 0
         n_active = np.count_nonzero(keep, axis=1)
+    union = keep.any(axis=0)
+    columns = None
+    if np.count_nonzero(union) <= _UNION_SHARE * model.n_states_:
+        # Few states carry mass in any hand: the emissions of those only.
+        columns = np.flatnonzero(union)
+        predicted, keep = predicted[:, columns], keep[:, columns]
     with np.errstate(divide='ignore'):
         weights = np.log(predicted)
-    weights += model.emission_log_likelihood(hand_frames)
+    weights += model.emission_log_likelihood(hand_frames, columns)
     weights[~keep] = -np.inf
     peak = weights.max(axis=1)
     # A hand whose weights all vanish goes through its own filter (a missing frame there).
@@ -127,8 +139,12 @@ def _step(estimators, hand_frames):
     weights -= peak[:, None]
     scaled = np.exp(weights, out=weights)
     total = scaled.sum(axis=1)
-    alpha = scaled / total[:, None]
     log_likelihood = peak + np.log(total)
+    if columns is None:
+        alpha = scaled / total[:, None]
+    else:
+        alpha = np.zeros((len(estimators), model.n_states_))
+        alpha[:, columns] = scaled / total[:, None]
     submodel_posterior, phase_posterior, phase, submodel, original, progress = \
         _decisions(estimators, model, alpha)
     target = _targets(first, model, hand_frames, alpha, phase, submodel)

@@ -298,13 +298,13 @@ class HierarchicalHMM(HHMMHyperparameters):
         Parameters
         ----------
         h
-            (H,) finite hand features.
+            (H,) finite hand features, or (B, H) for B frames at once.
         states
             optional int array of state indices (default: all S states).
 
         Returns
         -------
-        (len(states),) or (S,) natural-log densities.
+        (len(states),) or (S,) natural-log densities; (B, len(states)) or (B, S) for (B, H).
 
         """
         if states is None:

@@ -144,15 +144,17 @@ class HandEmissions:
         Parameters
         ----------
         h
-            (H,) finite hand features.
+            (H,) finite hand features, or (B, H): B frames (hands of several bodies).
         states
             int array of n state indices.
 
         Returns
         -------
-        (n,) natural-log densities.
+        (n,) natural-log densities, or (B, n).
 
         """
+        if h.ndim == 2:
+            return self._some_states_batch(h, states)
         ctype = self.covariance_type
         # np.take gathers rows several times faster than fancy indexing.
         if ctype == 'diag':
@@ -236,6 +238,16 @@ class HandEmissions:
                 out -= 0.5 * np.take(squared, self.state_submodel)
         out += self._emission_const
         return out
+
+    def _some_states_batch(self, frames, states):
+        """(B, n) log-densities of (B, H) ``frames`` at n ``states``, see :meth:`some_states`."""
+        if self.covariance_type != 'full':
+            return np.array([self.some_states(h, states) for h in frames]).reshape(
+                frames.shape[0], -1)
+        # The gathered rows of the design are read once for all B frames.
+        terms = self._quadratic_terms(frames - self._hand_centre)
+        return terms @ self._quadratic_design.take(states, axis=0).T + \
+            self._emission_const.take(states)
 
     def _all_states_batch(self, frames):
         """(B, S) log-densities of (B, H) ``frames``, see :meth:`all_states`."""
