@@ -56,8 +56,10 @@ def bag(tmp_path_factory):
 
 
 def _replay(bag, *options):
+    # The replay sees our subscriptions matched before our side has matched its publishers;
+    # 0.3 s of delay after that lost the first 6 of 30 frames once in CI under load.
     return subprocess.Popen(
-        [sys.executable, '-m', 'finger_synth.nodes.replay', str(bag), '--delay', '0.3',
+        [sys.executable, '-m', 'finger_synth.nodes.replay', str(bag), '--delay', '1.0',
          '--wait-for-subscribers', '20',
          *options], env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True)
