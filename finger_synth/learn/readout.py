@@ -115,17 +115,9 @@ class CriticalFollower:
             self._velocity = np.zeros_like(target)
             self._target = target.copy()
             return target.copy()
-        w = self.rate
-        ramp = target - self._target
-        # Under a ramp the error e = y - x settles to ``settled``; z = e - settled decays
-        # critically: z(t) = (z0 + (z0' + w z0) t) exp(-w t).
-        settled = -2.0 * (1.0 - self.feedforward) * ramp / w
-        z = self.position - self._target - settled
-        z_rate = self._velocity - ramp
-        kick = z_rate + w * z
-        decay = math.exp(-w)
-        self.position = target + settled + (z + kick) * decay
-        self._velocity = ramp + (z_rate - w * kick) * decay
+        self.position, self._velocity = _follow_step(self.position, self._velocity,
+                                                     self._target, target, self.rate,
+                                                     self.feedforward)
         self._target = target.copy()
         return self.position.copy()
 
@@ -134,6 +126,24 @@ class CriticalFollower:
         self._velocity = np.zeros_like(self.position)
         self._target = self.position.copy()
         return self.position.copy()
+
+
+def _follow_step(position, velocity, previous, target, w, feedforward):
+    """
+    One frame of :class:`CriticalFollower`: the new (position, velocity), arrays (..., F).
+
+    ``previous`` and ``target`` are the last frame's and this frame's targets, ``w`` the rate
+    per frame; the target moves linearly between them over the frame.
+    """
+    ramp = target - previous
+    # Under a ramp the error e = y - x settles to ``settled``; z = e - settled decays
+    # critically: z(t) = (z0 + (z0' + w z0) t) exp(-w t).
+    settled = -2.0 * (1.0 - feedforward) * ramp / w
+    z = position - previous - settled
+    z_rate = velocity - ramp
+    kick = z_rate + w * z
+    decay = math.exp(-w)
+    return target + settled + (z + kick) * decay, ramp + (z_rate - w * kick) * decay
 
 
 def follow_many(followers, targets):
@@ -157,16 +167,9 @@ def follow_many(followers, targets):
     if any(f.position is None for f in followers):
         return np.array([f.update(t) for f, t in zip(followers, targets)])
     first = followers[0]
-    w = first.rate
-    previous = np.array([f._target for f in followers])
-    ramp = targets - previous
-    settled = -2.0 * (1.0 - first.feedforward) * ramp / w
-    z = np.array([f.position for f in followers]) - previous - settled
-    z_rate = np.array([f._velocity for f in followers]) - ramp
-    kick = z_rate + w * z
-    decay = math.exp(-w)
-    position = targets + settled + (z + kick) * decay
-    velocity = ramp + (z_rate - w * kick) * decay
+    position, velocity = _follow_step(
+        np.array([f.position for f in followers]), np.array([f._velocity for f in followers]),
+        np.array([f._target for f in followers]), targets, first.rate, first.feedforward)
     for b, follower in enumerate(followers):
         follower.position = position[b]
         follower._velocity = velocity[b]
