@@ -174,16 +174,25 @@ class FingerEstimator:
             # covariances), offsets put into the recursion's state order.
             self._pooled_gain, offsets = pooled_regression(hhmm)
             self._pooled_offsets = offsets[self._state_order]
+        self._index_decisions(hhmm, model)
+        self.reset()
+
+    def _index_decisions(self, hhmm, model):
+        """Index arrays of the read-out's decisions (fixed per model)."""
         # Decisions are taken in the original sub-model order (ties as without sorting).
         self._phase_submodels = [np.flatnonzero(hhmm.submodel_phase_ == p)
                                  for p in range(N_PHASES)]
         self._all_submodels = np.arange(hhmm.n_submodels_)
+        # The same for many rows at once (learn.estimator_batch): (K, 5) one-hot of each
+        # sub-model's phase, and (5, K) each phase's candidates (all where it has none).
+        self._phase_of_submodel = np.eye(N_PHASES)[hhmm.submodel_phase_]
+        self._phase_candidates = self._phase_of_submodel.T > 0
+        self._phase_candidates[~self._phase_candidates.any(axis=1)] = True
         self._submodel_rank = np.argsort(self._submodel_order)
         self._state_original_submodel = self._submodel_order[model.state_submodel_]
         span = np.maximum(model.submodel_length_ - 1, 1)[model.state_submodel_]
         self._position = (np.arange(model.n_states_) -
                           model.submodel_start_[model.state_submodel_]) / span
-        self.reset()
 
     def reset(self):
         """Forget the past: the next frame starts from the initial distribution."""

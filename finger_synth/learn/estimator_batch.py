@@ -36,7 +36,6 @@ This module is the estimator's companion: it reads and sets the estimator's recu
 """
 
 from finger_synth.learn.estimator_output import EstimatorOutput
-from finger_synth.learn.hhmm import N_PHASES
 from finger_synth.learn.readout import follow_many
 from finger_synth.learn.ridge_readout import mix_many
 import numpy as np
@@ -213,15 +212,13 @@ def _decisions(estimators, model, alpha):
     order) per row, and the (B,) progress within that sub-model.
     """
     first = estimators[0]
-    hhmm = first.hhmm
     sorted_posterior = np.add.reduceat(alpha, model.submodel_start_, axis=1)
     if first._identity_order:
         submodel_posterior = sorted_posterior
     else:
         submodel_posterior = np.empty_like(sorted_posterior)
         submodel_posterior[:, first._submodel_order] = sorted_posterior
-    phase_of_submodel = np.eye(N_PHASES)[hhmm.submodel_phase_]
-    phase_posterior = submodel_posterior @ phase_of_submodel
+    phase_posterior = submodel_posterior @ first._phase_of_submodel
     phase_score, submodel_score = phase_posterior, submodel_posterior
     if any(e.likelihood_window > 1.0 for e in estimators):
         scores = [e._decision_scores(p, s, True)
@@ -229,11 +226,9 @@ def _decisions(estimators, model, alpha):
         phase_score = np.array([p for p, _ in scores])
         submodel_score = np.array([s for _, s in scores])
     phase = phase_score.argmax(axis=1)
-    # A phase's candidates are its sub-models (all of them where it has none); the first
-    # maximum among them, as argmax over the candidates in index order.
-    candidates = phase_of_submodel.T > 0
-    candidates[~candidates.any(axis=1)] = True
-    original = np.where(candidates[phase], submodel_score, -np.inf).argmax(axis=1)
+    # The first maximum among the phase's candidates, as argmax over them in index order.
+    original = np.where(first._phase_candidates[phase], submodel_score,
+                        -np.inf).argmax(axis=1)
     submodel = first._submodel_rank[original]
     rows = np.arange(len(alpha))
     own_total = sorted_posterior[rows, submodel]
