@@ -23,6 +23,7 @@ from finger_synth.corpus.generator import generate_corpus
 from finger_synth.evaluation import methods as methods_module
 from finger_synth.evaluation import protocol
 from finger_synth.evaluation import tuning
+from finger_synth.learn import take_folds
 from finger_synth.learn.takes import load_takes
 from finger_synth.learn.training import train_takes
 from finger_synth.sensor.simulator import SensorNoise
@@ -60,7 +61,7 @@ def _check_figures(figures, with_classes, n_classes):
 def test_two_folds_on_a_clean_sensor(corpus):
     _, takes = corpus
     methods = methods_module.default_methods()
-    folds = protocol.leave_one_out(len(takes))[:2]
+    folds = take_folds.leave_one_out(len(takes))[:2]
     outputs = {}
     report = protocol.evaluate(takes, methods, folds, hands='right',
                                noise=SensorNoise.none(), progress=False, keep_outputs=outputs)
@@ -125,7 +126,7 @@ def test_tuner_sees_only_training_takes(corpus):
 
     tuner = Spy([{}], tuning.expand_grid({'smoothing': [0.0, 4.0]}), inner_folds=2)
     method = methods_module.HHMMMethod('finger_synth', tuner=tuner)
-    protocol.evaluate(takes, [method], protocol.leave_one_out(len(takes))[:1],
+    protocol.evaluate(takes, [method], take_folds.leave_one_out(len(takes))[:1],
                       hands='right', progress=False)
     assert seen == [sorted(t.name for t in takes[1:])]
     chosen = method.fold_settings[0]
@@ -167,7 +168,7 @@ def test_evaluate_command_writes_report_and_plots(corpus, tmp_path):
 
 def test_blocks_hold_out_one_block_and_train_clear_of_its_guard(corpus):
     _, takes = corpus
-    pieces, folds, sources = protocol.take_blocks(takes, 3)
+    pieces, folds, sources = take_folds.take_blocks(takes, 3)
     assert len(folds) == 3 * len(takes)
     by_name = {piece.name: piece for piece in pieces}
     covered = {take.name: [] for take in takes}
@@ -180,20 +181,20 @@ def test_blocks_hold_out_one_block_and_train_clear_of_its_guard(corpus):
             piece = pieces[i]
             assert piece.name.startswith(source + '@')
             gap = np.abs(piece.skeleton.times[:, None] - block.skeleton.times[None]).min()
-            assert gap >= protocol.GUARD_SECONDS - 1e-9
+            assert gap >= take_folds.GUARD_SECONDS - 1e-9
         assert len(by_name[block.name].fingers['right']) == len(block.labels)
     for take in takes:
         times = np.concatenate(covered[take.name])
         np.testing.assert_array_equal(times, take.skeleton.times)
     with pytest.raises(ValueError, match='at least 2'):
-        protocol.take_blocks(takes, 1)
+        take_folds.take_blocks(takes, 1)
     with pytest.raises(ValueError, match=takes[0].name):
-        protocol.take_blocks(takes, len(takes[0]) // 40)
+        take_folds.take_blocks(takes, len(takes[0]) // 40)
 
 
 def test_blocks_report_the_ratio_to_the_fold_mean_and_how_the_output_moves(corpus):
     _, takes = corpus
-    pieces, folds, sources = protocol.take_blocks(takes[:2], 2)
+    pieces, folds, sources = take_folds.take_blocks(takes[:2], 2)
     methods = [methods_module.MeanPoseMethod(), methods_module.NearestNeighbourMethod()]
     report = protocol.evaluate(pieces, methods, folds, hands='right',
                                noise=SensorNoise.none(), progress=False, source_names=sources)

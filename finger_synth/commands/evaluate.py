@@ -86,13 +86,13 @@ def protocol_option(text):
 
 def _folds(protocol_name, takes):
     """Return (takes, folds, sources): sources names each block's take for 'blocks:K'."""
-    from finger_synth.evaluation import protocol
+    from finger_synth.learn import take_folds
     kind, k = parse_protocol(protocol_name)
     if kind == 'blocks':
-        return protocol.take_blocks(takes, k)
+        return take_folds.take_blocks(takes, k)
     if kind == 'kfold':
-        return takes, protocol.k_folds(len(takes), k), None
-    return takes, protocol.leave_one_out(len(takes)), None
+        return takes, take_folds.k_folds(len(takes), k), None
+    return takes, take_folds.leave_one_out(len(takes)), None
 
 
 def run(args):

@@ -37,6 +37,7 @@ import math
 from finger_synth.evaluation import methods
 from finger_synth.evaluation import protocol
 from finger_synth.evaluation import scoring
+from finger_synth.learn import take_folds
 from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.hhmm import HierarchicalHMM
 from finger_synth.learn.hhmm_params import TRANSITION_PARAMS
@@ -172,7 +173,7 @@ class GridTuner:
     def __call__(self, takes, hands):
         """Return (training overrides, estimator settings, info) chosen on ``takes``."""
         classes = sorted({label for take in takes for label in take.labels if label})
-        folds = protocol.k_folds(len(takes), self.inner_folds, seed=len(takes))
+        folds = take_folds.k_folds(len(takes), self.inner_folds, seed=len(takes))
         folds = folds[:self.inner_rounds] if self.inner_rounds else folds
         table = np.zeros((len(self.training_grid), len(self.runtime_grid), 3))
         totals = [[scoring.MethodScore(classes, 1 / 30) for _ in self.runtime_grid]
