@@ -29,8 +29,9 @@ finger_synth_node:
     # the target's velocity fed forward into it (1: no lag on a ramp).
     follow_time: 3.0
     follow_feedforward: 1.0
-    # Share of the output from the model's ridge read-out (a model trained without one: 0).
-    readout_blend: 0.4
+    # Share 0..1 of the output from the model's ridge read-out; -1: the share training learned
+    # for each hand (a model trained without a ridge read-out: 0).
+    readout_blend: -1.0
     # Exponential smoothing of the published output (0: none).
     smoothing_time_constant: 0.0
     # Lost or invalid input: held for hold_time, then the fallback (ease, hold or zero).

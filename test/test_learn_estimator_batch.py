@@ -70,7 +70,7 @@ def _assert_same(batched, alone):
 OPTIONS = [
     {},  # the paper's read-out, defaults of FingerEstimator
     {'output': 'mixture', 'regression': False, 'smoothing': 1.0, 'follow_time': 3.0,
-     'follow_feedforward': 1.0, 'readout_blend': 0.4},  # the shipped read-out
+     'follow_feedforward': 1.0, 'readout_blend': 0.4},  # the read-out shipped until 2026-12
     {'output': 'submodel', 'regression': 'pooled', 'likelihood_window': 3.0,
      'output_threshold': 0.0},
     {'output': 'likeliest', 'regression': True, 'prune_threshold': 1e-3,

@@ -91,7 +91,7 @@ def test_a_model_without_a_ridge_runs_the_shipped_read_out_with_blend_zero():
     options, note = usable_readout(model, READOUT)
     assert options == dict(READOUT, readout_blend=0.0) and 'readout_ridge' in note
     FingerEstimator(model, **options)  # runs, where the blend itself is refused (below)
-    model.set_readout(np.zeros((N_FINGER, N_HAND)), np.zeros(N_FINGER))
+    model.set_readout(np.zeros((N_FINGER, N_HAND)), np.zeros(N_FINGER), 0.3)
     assert usable_readout(model, READOUT) == (READOUT, None)
 
 

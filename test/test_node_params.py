@@ -239,6 +239,7 @@ def test_node_and_training_defaults_are_the_evaluated_settings():
     # read-out parameters and the training defaults behind `finger_synth train`.
     from finger_synth.evaluation.methods import OURS_ESTIMATOR, OURS_TRAINING
     from finger_synth.learn.readout_defaults import REGRESSION_MODES
+    from finger_synth.learn.ridge_readout import LEARNED_BLEND
     from finger_synth.learn.training_params import TrainingParams
     table = finger_synth_node.PARAMETERS
     assert table['estimator_output'][0] == OURS_ESTIMATOR['output']
@@ -246,7 +247,7 @@ def test_node_and_training_defaults_are_the_evaluated_settings():
     assert table['switch_smoothing'][0] == OURS_ESTIMATOR['smoothing']
     assert table['follow_time'][0] == OURS_ESTIMATOR['follow_time'] > 0
     assert table['follow_feedforward'][0] == OURS_ESTIMATOR['follow_feedforward']
-    assert table['readout_blend'][0] == OURS_ESTIMATOR['readout_blend'] > 0
+    assert table['readout_blend'][0] == OURS_ESTIMATOR['readout_blend'] == LEARNED_BLEND
     assert TrainingParams(**OURS_TRAINING) == TrainingParams()
 
 
@@ -265,6 +266,29 @@ def test_the_node_runs_the_regression_it_is_given(context, model_file):
         finger_synth_node.FingerSynthNode(context=context, parameter_overrides=[
             Parameter('model_path', value=str(model_file)),
             Parameter('estimator_regression', value='ridge')])
+
+
+def test_the_node_reads_out_the_share_the_model_learned_unless_given_one(context, tmp_path):
+    from finger_synth.learn.model_file import load_model, save_model
+    model = load_model(write_synthetic_model(tmp_path / 'plain.npz'))
+    for hhmm in model.hands.values():
+        hhmm.set_readout(np.zeros((hhmm.n_finger_features_, hhmm.n_hand_features)),
+                         np.zeros(hhmm.n_finger_features_), 0.3)
+    save_model(model, tmp_path / 'shared.npz')
+    for given, expected in ((None, 0.3), (0.6, 0.6), (0.0, None)):
+        overrides = [Parameter('model_path', value=str(tmp_path / 'shared.npz'))]
+        if given is not None:
+            overrides.append(Parameter('readout_blend', value=given))
+        node = FingerSynthNode(context=context, parameter_overrides=overrides)
+        try:
+            ridge = node.synthesizer._new_hand('right').estimator._ridge
+            assert (ridge and ridge.blend) == expected
+        finally:
+            node.destroy_node()
+    with pytest.raises(StartupError, match=r'readout_blend must be in \[0, 1\] or -1'):
+        FingerSynthNode(context=context, parameter_overrides=[
+            Parameter('model_path', value=str(tmp_path / 'shared.npz')),
+            Parameter('readout_blend', value=-0.5)])
 
 
 def test_a_model_file_with_unusable_joint_names_is_a_start_up_error(context, tmp_path):

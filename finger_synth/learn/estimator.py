@@ -65,7 +65,8 @@ switch). The follower bounds the jerk; with full feed-forward it adds no lag on 
 Ridge read-out (``readout_blend`` > 0, a model trained with ``readout_ridge``): the output is
 then mixed with a ridge regression of the fingers on h_t fitted under simulated sensor noise,
 through its own follower (:class:`~finger_synth.learn.ridge_readout.RidgeBlend`); the
-posterior, the decisions and the class weights are the HHMM's alone.
+posterior, the decisions and the class weights are the HHMM's alone. ``readout_blend`` -1
+takes the share training learned for the model (:mod:`~finger_synth.learn.readout_share`).
 """
 
 import math
@@ -140,7 +141,9 @@ class FingerEstimator:
             share 0..1 of the target's velocity fed forward into that follower (1: a ramp
             is followed without lag).
         readout_blend
-            share 0..1 of the ridge read-out in the output (0: none), see :func:`ridge_blend`.
+            share 0..1 of the ridge read-out in the output (0: none), or -1
+            (``LEARNED_BLEND``) for the share training learned for ``hhmm``; see
+            :func:`ridge_blend`.
 
         """
         hhmm.check_fitted()

@@ -183,7 +183,7 @@ class HierarchicalHMM(HHMMHyperparameters):
     # ------------------------------------------------------------------ structure
     def _set_fitted(self, transmat, submodel_phase, submodel_cluster, submodel_label,
                     submodel_length, startprob, means, covariances, hand_covariances, gains,
-                    offsets, readout_gain=None, readout_offset=None):
+                    offsets, readout_gain=None, readout_offset=None, readout_share=None):
         n_hand = int(self.n_hand_features)
         self.transmat_ = transmat
         self.submodel_phase_ = np.ascontiguousarray(submodel_phase, dtype=np.int64)
@@ -208,11 +208,12 @@ class HierarchicalHMM(HHMMHyperparameters):
         self.n_finger_features_ = self.n_features_ - n_hand
         self.readout_gain_ = None
         self.readout_offset_ = None
+        self.readout_share_ = None
         if readout_gain is not None:
-            self.set_readout(readout_gain, readout_offset)
+            self.set_readout(readout_gain, readout_offset, readout_share)
         self._compile()
 
-    def set_readout(self, gain, offset):
+    def set_readout(self, gain, offset, share=None):
         """
         Attach a ridge read-out of the fingers on h (:mod:`~finger_synth.learn.ridge_readout`).
 
@@ -222,6 +223,9 @@ class HierarchicalHMM(HHMMHyperparameters):
             (F, H) radians per feature unit.
         offset
             (F,) radians; the read-out of a frame is ``offset + gain @ h``.
+        share
+            its share of the output learned in training, in [0, 1]
+            (:mod:`~finger_synth.learn.readout_share`), or None.
 
         Raises
         ------
@@ -236,8 +240,11 @@ class HierarchicalHMM(HHMMHyperparameters):
                              f'{gain.shape} and {offset.shape}')
         if not (np.all(np.isfinite(gain)) and np.all(np.isfinite(offset))):
             raise ValueError('readout: gain and offset must be finite')
+        if share is not None and not 0.0 <= float(share) <= 1.0:
+            raise ValueError(f'readout: share must be in [0, 1], got {share}')
         self.readout_gain_ = gain
         self.readout_offset_ = offset
+        self.readout_share_ = None if share is None else float(share)
 
     def _compile(self):
         """Precompute the phase layout, emissions, finger read-out and banded transitions."""
@@ -372,7 +379,8 @@ class HierarchicalHMM(HHMMHyperparameters):
             covariances=None, hand_covariances=hand_cov,
             gains=np.take(self.gains_, gain_index, axis=0),
             offsets=np.take(self.offsets_, states, axis=0),
-            readout_gain=self.readout_gain_, readout_offset=self.readout_offset_)
+            readout_gain=self.readout_gain_, readout_offset=self.readout_offset_,
+            readout_share=self.readout_share_)
         return model, order, states
 
     def dense_transmat(self):
@@ -402,7 +410,8 @@ class HierarchicalHMM(HHMMHyperparameters):
                   for field in HYPERPARAMETER_ARRAYS}
         # Every fitted field is the attribute of its name with the trailing '_'.
         fitted = {field.name: getattr(self, field.name + '_') for field in FITTED_ARRAYS}
-        arrays.update((name, value) for name, value in fitted.items() if value is not None)
+        arrays.update((name, np.asarray(value)) for name, value in fitted.items()
+                      if value is not None)
         return arrays
 
     @classmethod

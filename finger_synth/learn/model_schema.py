@@ -111,6 +111,11 @@ def _check_startprob(value, dims):
         raise ValueError('must be >= 0 and sum to 1')
 
 
+def _check_share(value, dims):
+    if not 0.0 <= float(value) <= 1.0:
+        raise ValueError('must be in [0, 1]')
+
+
 def _check_width(value, dims):
     if value.shape[1] <= dims['H']:
         raise ValueError(f'{value.shape[1]} columns, need more than '
@@ -171,6 +176,9 @@ FITTED_ARRAYS = (
                optional=True),
     ArrayField('readout_offset', 'f', ('F',), 'ridge read-out offset (radians)',
                optional=True),
+    ArrayField('readout_share', 'f', (),
+               "in [0, 1]: the ridge read-out's share of the output learned in training "
+               '(`readout_blend` -1)', optional=True, check=_check_share),
 )
 HAND_ARRAYS = HYPERPARAMETER_ARRAYS + FITTED_ARRAYS
 HAND_FIELDS = frozenset(field.name for field in HAND_ARRAYS)

@@ -21,8 +21,11 @@ tables measure is what a user runs. FingerEstimator's own keyword defaults stay 
 recursion of the paper's read-out (no follower), which the estimator's tests pin down.
 
 The node names the regression by a word, since a ROS parameter has one type:
-:data:`REGRESSION_MODES` maps it to FingerEstimator's ``regression`` value.
+:data:`REGRESSION_MODES` maps it to FingerEstimator's ``regression`` value; the ridge share
+is a number, :data:`LEARNED_BLEND` (-1) standing for the share the model learned.
 """
+
+from finger_synth.learn.ridge_readout import LEARNED_BLEND, learned_blend
 
 # Chosen across the generated corpora of both styles and the real takes (README, evaluation):
 # the posterior-weighted mean over all states (with training's class-pure sub-models,
@@ -32,11 +35,12 @@ The node names the regression by a word, since a ROS parameter has one type:
 # accuracy), no switch smoothing (the follower bounds the jerk of a switch on its own; the
 # one-frame smoothing it replaced cost a frame of lag on the joerg corpora and 0.07 to 0.09
 # deg on all four, for 0.05 and 0.11 deg on the real takes), a critically damped follower with
-# full feed-forward (it bounds the jerk of each step and follows a ramp without lag), and 0.4
-# of the output from the ridge read-out (learn.ridge_readout; lower error on both real takes
-# and all four generated corpora).
+# full feed-forward (it bounds the jerk of each step and follows a ramp without lag), and the
+# share of the output from the ridge read-out that training learned for the model by
+# cross-validation on its own takes (LEARNED_BLEND; learn.readout_share: lower error than the
+# fixed 0.4 before on both real takes and all four generated corpora).
 READOUT = {'output': 'mixture', 'smoothing': 0.0, 'regression': False,
-           'follow_time': 3.0, 'follow_feedforward': 1.0, 'readout_blend': 0.4}
+           'follow_time': 3.0, 'follow_feedforward': 1.0, 'readout_blend': LEARNED_BLEND}
 
 REGRESSION_MODES = {'none': False, 'state': True, 'pooled': 'pooled'}
 
@@ -47,7 +51,9 @@ def usable_readout(hhmm, options: dict) -> tuple[dict, str | None]:
 
     A model trained without the ridge read-out (``readout_ridge`` None, or a file written
     before it existed) cannot blend it: it runs with ``readout_blend`` 0 instead of failing,
-    since everything else it estimates is still right.
+    since everything else it estimates is still right. A read-out trained before its share
+    was learned runs :data:`LEARNED_BLEND` as the fixed share shipped then
+    (:func:`~finger_synth.learn.ridge_readout.learned_blend`).
 
     Parameters
     ----------
@@ -57,10 +63,16 @@ def usable_readout(hhmm, options: dict) -> tuple[dict, str | None]:
         FingerEstimator keyword options, e.g. :data:`READOUT`.
 
     """
-    if options.get('readout_blend', 0) > 0 and getattr(hhmm, 'readout_gain_', None) is None:
+    blend = options.get('readout_blend', 0)
+    wanted = blend > 0 or blend == LEARNED_BLEND
+    if wanted and getattr(hhmm, 'readout_gain_', None) is None:
         return (dict(options, readout_blend=0.0),
                 'the model has no ridge read-out (trained without readout_ridge): '
                 'readout_blend 0')
+    if blend == LEARNED_BLEND and getattr(hhmm, 'readout_share_', None) is None:
+        return (dict(options, readout_blend=learned_blend(hhmm)),
+                'the model has no learned ridge share (trained before readout_share_folds): '
+                f'readout_blend {learned_blend(hhmm):g}')
     return dict(options), None
 
 

@@ -42,10 +42,17 @@ import numpy as np
 
 # Standard deviations below this (features in their own units) are constant columns: no gain.
 _CONSTANT_STD = 1e-9
-# Time constant of the ridge estimate's own follower, frames: 5 kept the solo corpus's jerk
-# ratio at 1.0 where the estimator's follower alone (3 frames) left the blend at 2.2, and
-# added no lag on any data set measured (README, "Tried on real captures").
-RIDGE_FOLLOW_TIME = 5.0
+# Time constant of the ridge estimate's own follower, frames. 5 kept the solo corpus's jerk
+# ratio at 1.0 with the fixed share 0.4; with the learned share (0.65 to 0.85 for solo's idle
+# arm) it let that hand's sensor jitter through (solo seed 1: jerk ratio 2.32), and 8 brings it
+# back inside 0.5 to 2 (1.88) for 0.05 deg there, with the real takes' error no worse (README,
+# "The ridge share learned in training").
+RIDGE_FOLLOW_TIME = 8.0
+# ``readout_blend`` LEARNED_BLEND: the share training learned for the model
+# (:mod:`~finger_synth.learn.readout_share`); a model file without one (written before it was
+# learned) runs with UNLEARNED_BLEND, the fixed share shipped before.
+LEARNED_BLEND = -1.0
+UNLEARNED_BLEND = 0.4
 
 
 def sensor_rows(takes, sides, spec, seed=0, noise=None):
@@ -267,6 +274,27 @@ def mix_many(blends, hand_frames, fingers):
     return (1.0 - first.blend) * fingers + first.blend * ridge
 
 
+def learned_blend(hhmm):
+    """
+    Return the share ``readout_blend`` LEARNED_BLEND stands for with ``hhmm``.
+
+    Parameters
+    ----------
+    hhmm
+        a fitted HierarchicalHMM.
+
+    Returns
+    -------
+    float: 0 without a ridge read-out, its learned ``readout_share_``, or
+    :data:`UNLEARNED_BLEND` for a read-out trained without one.
+
+    """
+    if getattr(hhmm, 'readout_gain_', None) is None:
+        return 0.0
+    share = getattr(hhmm, 'readout_share_', None)
+    return UNLEARNED_BLEND if share is None else float(share)
+
+
 def ridge_blend(hhmm, blend, follow_time=RIDGE_FOLLOW_TIME):
     """
     Return the :class:`RidgeBlend` an estimator of ``hhmm`` runs, or None for ``blend`` 0.
@@ -278,16 +306,23 @@ def ridge_blend(hhmm, blend, follow_time=RIDGE_FOLLOW_TIME):
     ----------
     hhmm
         a fitted HierarchicalHMM (its ``readout_gain_`` and ``readout_offset_``).
-    blend, follow_time
+    blend
+        the ridge's share in [0, 1], or :data:`LEARNED_BLEND` for the model's own
+        (:func:`learned_blend`).
+    follow_time
         As :class:`RidgeBlend`.
 
     Raises
     ------
-    ValueError: ``blend`` outside [0, 1], or above 0 for a model without a read-out.
+    ValueError: ``blend`` outside [0, 1] (and not LEARNED_BLEND), or above 0 for a model
+        without a read-out.
 
     """
+    if blend == LEARNED_BLEND:
+        blend = learned_blend(hhmm)
     if not 0.0 <= blend <= 1.0:
-        raise ValueError(f'readout_blend must be in [0, 1], got {blend}')
+        raise ValueError(f'readout_blend must be in [0, 1] or {LEARNED_BLEND:g} (the share '
+                         f'learned in training), got {blend}')
     if blend == 0:
         return None
     if getattr(hhmm, 'readout_gain_', None) is None:

@@ -42,6 +42,7 @@ from finger_synth.learn import clustering
 from finger_synth.learn.features import hand_features
 from finger_synth.learn.hhmm import HierarchicalHMM
 from finger_synth.learn.model import FingerModel
+from finger_synth.learn.readout_share import fit_readout_share
 from finger_synth.learn.ridge_readout import fit_ridge_readout
 from finger_synth.learn.segmentation import Phase
 from finger_synth.learn.takes import (data_fingerprint, load_takes, report_progress,
@@ -233,8 +234,10 @@ def train_takes(takes, hands='both', params=None, progress=False, mapping=None,
                 models[side], summary['hands'][side] = hands_done[side].result()
     if params.readout_ridge is not None:
         readouts = fit_ridge_readout(takes, sides, spec, params.readout_ridge, params.seed)
+        shares = _readout_shares(takes, hands, params, progress, None if workers > 1 else 1)
+        summary['readout_share'] = shares
         for side in sides:
-            models[side].set_readout(*readouts[side])
+            models[side].set_readout(*readouts[side], shares.get(side))
     summary['seconds'] = round(time.perf_counter() - started, 3)
     if mapping is None:
         mapping = takes[0].mapping.to_dict() if takes[0].mapping is not None else {}
@@ -243,6 +246,21 @@ def train_takes(takes, hands='both', params=None, progress=False, mapping=None,
     return FingerModel(hands=models, feature_spec=spec.to_dict(), skeleton_mapping=mapping,
                        joint_names={side: joint_names(side) for side in sides},
                        training_params=params.to_dict(), fingerprint='', metadata=metadata)
+
+
+def _readout_shares(takes, hands, params, progress, workers):
+    """Each hand's learned ridge share (:mod:`~finger_synth.learn.readout_share`), or {}."""
+    if not params.readout_share_folds:
+        return {}
+    inner = dataclasses.replace(params, readout_share_folds=0)
+
+    def train_fold(fold_takes):
+        return train_takes(fold_takes, hands, inner, workers=workers)
+
+    report_progress(progress, f'ridge share: {params.readout_share_folds}-fold '
+                              'cross-validation on the training takes')
+    return fit_readout_share(takes, hand_sides(hands), train_fold, params.readout_share_folds,
+                             params.seed, params.readout_share_frames, progress)
 
 
 def train(data_dirs, skeleton=None, hands='both', params=None, progress=True, workers=1):

@@ -46,7 +46,7 @@ PAPER_PARAMS = {'feature_groups': ('upper_arm', 'forearm', 'hand', 'shoulder_vel
                 'feature_smoothing': 0.0, 'cluster_wrist_weight': 0.0, 'min_variance': 0.0,
                 'max_clusters': 12, 'max_cluster_share': 1.0,
                 'member_fingers': 'representative', 'split_labels': False, 'hhmm': {},
-                'readout_ridge': None}
+                'readout_ridge': None, 'readout_share_folds': 0}
 
 
 class TrainingParamError(ValueError):
@@ -88,6 +88,9 @@ _PARAM_CHECKS = (
      'a list of feature group names'),
     ('readout_ridge', lambda x: x is None or (_number(x) and x >= 0),
      'null or a finite number >= 0'),
+    ('readout_share_folds', lambda x: _integer(x) and (x == 0 or x >= 2),
+     'an integer: 0 (no share learned) or >= 2 folds'),
+    ('readout_share_frames', lambda x: _integer(x) and x >= 1, 'an integer >= 1, frames'),
 )
 # HandFeatureSpec field -> the TrainingParams field that sets it.
 _SPEC_FIELDS = {'groups': 'feature_groups', 'weights': 'feature_weights',
@@ -155,6 +158,14 @@ class TrainingParams:
         simulated Kinect records them) with this relative penalty (None: none), for
         ``FingerEstimator(readout_blend=...)``; see :mod:`~finger_synth.learn.ridge_readout`.
         The default 0.1 is what the node's default ``readout_blend`` reads out.
+    readout_share_folds : int
+        Learn each hand's share of that read-out in the output by this many folds of
+        cross-validation on the training takes (:mod:`~finger_synth.learn.readout_share`;
+        0: none, the estimator then blends the fixed share shipped before). Costs about one
+        more training on the takes (at most ``readout_share_frames`` of them).
+    readout_share_frames : int
+        Above this many training frames the share is learned on a seeded subset of whole
+        takes holding about this many (30 minutes at 30 Hz by default), which bounds its cost.
 
     """
 
@@ -179,6 +190,8 @@ class TrainingParams:
     feature_smoothing: float = DEFAULT_SMOOTHING
     hhmm: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_HHMM))
     readout_ridge: float = 0.1
+    readout_share_folds: int = 3
+    readout_share_frames: int = 54000
 
     def __post_init__(self):
         """Validate; TrainingParamError naming the bad field."""

@@ -41,12 +41,17 @@ def format_table1(summary):
 
 
 def format_summary(summary):
-    """Return the closing summary: takes, frames, table 1, states, time."""
+    """Return the closing summary: takes, frames, table 1, states, learned ridge shares, time."""
     states = ', '.join(f'{side} {hand["states"]}' for side, hand in summary['hands'].items())
     lines = [f'takes: {summary["takes"]}, frames: {summary["frames"]}',
              format_table1(summary),
-             f'frame-states: {states}',
-             f'training time: {summary["seconds"]:.1f} s']
+             f'frame-states: {states}']
+    shares = summary.get('readout_share') or {}
+    if shares:
+        lines.append('ridge share (learned): ' + ', '.join(
+            f'{side} {"- (too little data)" if share is None else f"{share:.2f}"}'
+            for side, share in shares.items()))
+    lines.append(f'training time: {summary["seconds"]:.1f} s')
     if 'load_seconds' in summary:
         lines[-1] += (f' (reading and projecting the takes {summary["load_seconds"]:.1f} s, '
                       f'model {summary["train_seconds"]:.1f} s)')

@@ -27,8 +27,8 @@ from typing import Callable, Iterable
 from finger_synth.learn.estimator import OUTPUT_MODES
 from finger_synth.learn.feature_streams import BodyFeatureStream
 from finger_synth.learn.features import HandFeatureSpec
-from finger_synth.learn.readout_defaults import (READOUT, regression_mode, REGRESSION_MODES,
-                                                 usable_readout)
+from finger_synth.learn.readout_defaults import (LEARNED_BLEND, READOUT, regression_mode,
+                                                 REGRESSION_MODES, usable_readout)
 from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.kinect import JOINT_INDEX, SNAKE_NAMES
@@ -59,7 +59,8 @@ class SynthesisConfig:
     to (lower, upper) radians and clips the estimates (empty: no clipping). The estimator
     fields default to the evaluated read-out, :data:`~finger_synth.learn.readout_defaults.READOUT`
     (``estimator_regression`` a word of ``REGRESSION_MODES``); a hand whose model has no ridge
-    read-out runs with ``readout_blend`` 0 (``FingerSynthesizer.notes`` says so).
+    read-out runs with ``readout_blend`` 0, and ``readout_blend`` -1 (the default) runs the share
+    training learned for each hand (``FingerSynthesizer.notes`` says what a model lacks).
     """
 
     hands: str = 'both'
@@ -92,8 +93,9 @@ class SynthesisConfig:
             raise ValueError(f'switch_smoothing must be >= 0 frames, got {self.switch_smoothing}')
         if not self.follow_time >= 0:
             raise ValueError(f'follow_time must be >= 0 frames, got {self.follow_time}')
-        if not 0 <= self.readout_blend <= 1:
-            raise ValueError(f'readout_blend must be in [0, 1], got {self.readout_blend}')
+        if not (0 <= self.readout_blend <= 1 or self.readout_blend == LEARNED_BLEND):
+            raise ValueError(f'readout_blend must be in [0, 1] or {LEARNED_BLEND:g} (the share '
+                             f'the model learned), got {self.readout_blend}')
         if not 0 <= self.follow_feedforward <= 1:
             raise ValueError(f'follow_feedforward must be in [0, 1], got '
                              f'{self.follow_feedforward}')

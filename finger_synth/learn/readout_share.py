@@ -1,0 +1,191 @@
+# Copyright 2026 The finger_synth Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ridge read-out's share of the output, learned by cross-validation inside training.
+
+Why (issue 10): the share ``b`` of :class:`~finger_synth.learn.ridge_readout.RidgeBlend` that
+minimises the held-out finger error differs between kinds of data. On the labelled gesture
+corpora the HHMM's state means are the better read-out (the best share was 0.15 to 0.4 for
+the gesturing hand), on real conversational takes the ridge is (0.5 to 1). Every fixed
+share lost on one or the other: 0.4 left both real takes worse than the mean pose, 0.85 lost
+the joerg corpus to the nearest neighbour. So training measures it on its own takes, as the
+evaluation measures the method: it holds out a part of them, trains an inner model on the
+rest, records the held-out part with the simulated sensor, streams it through the estimator
+with the shipped read-out (:data:`~finger_synth.learn.readout_defaults.READOUT`, share 0) and
+through the ridge's own follower, and takes the share that minimises the squared error of
+``(1 - b) hhmm + b ridge`` over every held-out frame (closed form, clipped to [0, 1]). The
+output with share b is exactly that mixture, so no search is needed.
+
+The folds are takes (:func:`~finger_synth.learn.take_folds.k_folds`) when there are at least as
+many as folds, else consecutive blocks of each take with a guard
+(:func:`~finger_synth.learn.take_folds.take_blocks`): one long real take is its own
+performer. Above ``max_frames`` training frames, a seeded subset of the takes is used, so
+that training at scale pays a bounded extra cost.
+"""
+
+from finger_synth.learn.feature_streams import HandFeatureStream
+from finger_synth.learn.features import HandFeatureSpec
+from finger_synth.learn.readout_defaults import READOUT
+from finger_synth.learn.ridge_readout import RIDGE_FOLLOW_TIME, RidgeBlend
+from finger_synth.learn.take_folds import k_folds, take_blocks
+from finger_synth.learn.takes import report_progress
+from finger_synth.sensor.simulator import SensorNoise, SimulatedSensor
+import numpy as np
+
+# The inner held-out takes are recorded with sensor seeds from here on (the ridge's own
+# training recordings use the training seed and up).
+SENSOR_SEED_OFFSET = 1000
+
+
+def share_folds(takes, folds, seed=0, max_frames=None):
+    """
+    Return the pieces and folds of the inner cross-validation.
+
+    Parameters
+    ----------
+    takes : list[finger_synth.learn.takes.Take]
+        The training takes.
+    folds : int
+        Number of folds, at least 2.
+    seed : int
+        Seed of the fold shuffle and of the subset.
+    max_frames : int or None
+        Above this many frames, a seeded subset of whole takes holding about this many.
+
+    Returns
+    -------
+    (pieces, folds) : the takes the folds index and a list of (train indices, held-out
+        indices), or (pieces, []) when the takes are too few and too short to be split (one
+        take shorter than ``folds`` blocks of more than two seconds).
+
+    """
+    if max_frames is not None and sum(len(t) for t in takes) > max_frames:
+        order = np.random.default_rng(seed).permutation(len(takes))
+        kept, total = [], 0
+        for i in order:
+            if total >= max_frames:
+                break
+            kept.append(takes[i])
+            total += len(takes[i])
+        takes = kept
+    if len(takes) >= folds:
+        return takes, k_folds(len(takes), folds, seed)
+    try:
+        pieces, blocks, _ = take_blocks(takes, folds)
+    except ValueError:
+        return takes, []
+    return pieces, blocks
+
+
+def held_out_streams(model, take, side, sensor_seed, noise=None):
+    """
+    Stream a held-out take through the simulated sensor, the estimator and the ridge follower.
+
+    Parameters
+    ----------
+    model : finger_synth.learn.model.FingerModel
+        An inner model, trained without ``take``, with a ridge read-out.
+    take : finger_synth.learn.takes.Take
+        The held-out take.
+    side : str
+        ``'left'`` or ``'right'``.
+    sensor_seed : int
+        Seed of the take's recording.
+    noise : SensorNoise or None
+        The sensor's degradations (default ``SensorNoise()``).
+
+    Returns
+    -------
+    (hhmm, ridge, truth) : each (T', F) radians on the delivered frames: the estimator's output
+        with share 0, the ridge read-out through its follower (holding where the estimator
+        holds), and the captured fingers.
+
+    """
+    sensor = SimulatedSensor(SensorNoise() if noise is None else noise,
+                             sensor_seed).apply(take.skeleton)
+    delivered = np.searchsorted(np.asarray(take.skeleton.times), sensor.times)
+    stream = HandFeatureStream(side, HandFeatureSpec.from_dict(model.feature_spec))
+    estimator = model.estimator(side, **dict(READOUT, readout_blend=0.0))
+    hhmm = model.hands[side]
+    ridge = RidgeBlend(hhmm.readout_gain_, hhmm.readout_offset_, 1.0, RIDGE_FOLLOW_TIME)
+    outputs, ridges = [], []
+    for i in range(len(sensor)):
+        h = stream.update(sensor.frame(i))
+        out = estimator.filter(h)
+        outputs.append(out.fingers)
+        ridges.append(ridge.mix(h, out.fingers) if out.valid else ridge.hold(out.fingers))
+    return np.array(outputs), np.array(ridges), take.fingers[side][delivered]
+
+
+def best_share(hhmm, ridge, truth):
+    """
+    Return the share b in [0, 1] minimising the squared error of ``(1 - b) hhmm + b ridge``.
+
+    Parameters
+    ----------
+    hhmm, ridge, truth : np.ndarray, shape (N, F)
+        Radians; rows with a non-finite value are left out.
+
+    Returns
+    -------
+    float, or None when no row is left or the two read-outs never differ.
+
+    """
+    finite = np.all(np.isfinite(hhmm) & np.isfinite(ridge) & np.isfinite(truth), axis=1)
+    apart = (ridge - hhmm)[finite]
+    error = (truth - hhmm)[finite]
+    spread = float(np.sum(apart * apart))
+    if spread <= 0.0:
+        return None
+    return float(np.clip(np.sum(apart * error) / spread, 0.0, 1.0))
+
+
+def fit_readout_share(takes, sides, train, folds=3, seed=0, max_frames=None, progress=False):
+    """
+    Learn each hand's ridge share by cross-validation on the training takes.
+
+    Parameters
+    ----------
+    takes : list[finger_synth.learn.takes.Take]
+        The training takes.
+    sides : sequence of str
+        The hands.
+    train : callable
+        ``train(takes) -> FingerModel`` with a ridge read-out (training's own settings, without
+        this cross-validation).
+    folds, seed, max_frames
+        As :func:`share_folds`.
+    progress : bool
+        Report each fold on stderr.
+
+    Returns
+    -------
+    dict side -> float or None: None when the takes could not be split or held nothing.
+
+    """
+    pieces, splits = share_folds(takes, folds, seed, max_frames)
+    streams = {side: ([], [], []) for side in sides}
+    for n, (train_index, test_index) in enumerate(splits):
+        model = train([pieces[i] for i in train_index])
+        for i in test_index:
+            for side in sides:
+                for kept, rows in zip(streams[side], held_out_streams(
+                        model, pieces[i], side, seed + SENSOR_SEED_OFFSET + i)):
+                    kept.append(rows)
+        report_progress(progress, f'ridge share: fold {n + 1}/{len(splits)} done')
+    shares = {}
+    for side, rows in streams.items():
+        shares[side] = best_share(*(np.concatenate(r) for r in rows)) if rows[0] else None
+    return shares
