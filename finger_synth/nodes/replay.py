@@ -128,8 +128,10 @@ class ReplayNode(Node):
         self.get_logger().warning('not every topic has a subscriber; playing anyway')
         return False
 
-    def _wait_for_acknowledgements(self, timeout_s=2.0):
-        # Reliable messages still in flight would be lost if the process left right away.
+    def _wait_for_acknowledgements(self, timeout_s=10.0):
+        # Reliable messages still in flight would be lost if the process left right away; a
+        # subscriber whose own side of discovery lags (a loaded machine: once more than 2 s)
+        # acknowledges them only once it has matched us. Best-effort topics return at once.
         for publisher in self._topic_publishers.values():
             publisher.wait_for_all_acked(Duration(seconds=timeout_s))
 
