@@ -84,7 +84,7 @@ def test_training_learns_a_share_per_hand_that_the_model_file_keeps(takes, tmp_p
     inner = dataclasses.replace(training_params.TrainingParams.from_dict(params),
                                 readout_share_folds=0)
     rows = {side: ([], [], []) for side in model.hands}
-    pieces, folds = readout_share.share_folds(takes, 3, seed=0, max_frames=54000)
+    pieces, folds = readout_share.share_folds(takes, 3, seed=0, max_frames=18000)
     for train, held in folds:
         fold_model = training.train_takes([pieces[i] for i in train], 'both', inner)
         for i in held:
@@ -152,3 +152,12 @@ def test_share_settings_and_a_bad_stored_share_are_refused_by_name(takes, tmp_pa
     np.savez(tmp_path / 'bad.npz', **members)
     with pytest.raises(ModelFileError, match='readout_share'):
         load_model(tmp_path / 'bad.npz')
+
+
+def test_two_processes_learn_the_same_shares_as_one(takes):
+    from functools import partial
+    inner = training_params.TrainingParams(max_clusters=4, readout_share_folds=0)
+    train = partial(training.train_takes, hands='both', params=inner)
+    alone = readout_share.fit_readout_share(takes, ('left', 'right'), train, workers=1)
+    pooled = readout_share.fit_readout_share(takes, ('left', 'right'), train, workers=2)
+    assert pooled == alone and all(0.0 <= share <= 1.0 for share in alone.values())

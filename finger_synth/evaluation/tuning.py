@@ -230,11 +230,12 @@ def _merge(into, score):
 # defaults (methods.OURS_TRAINING, OURS_ESTIMATOR) and their nearest alternatives, so that
 # tuning can only move away from them where the inner folds say so. Training: class-pure
 # sub-models or the clusters as found (split_labels). Runtime: equation 9 as a mixture over
-# every active state or over the likeliest phase, with none, the default or most of the
-# output from the ridge read-out (readout_blend 0, 0.4, 0.85; 0.85 suits the real takes and
-# costs the joerg corpus 1 degree, README). The per-state regression stays off (three times
-# the jerk for no accuracy on the seed-7 and seed-8 development corpora), and the smoothing
-# and follower stay as shipped (the unsmoothed row shows what they do).
+# every active state or over the likeliest phase, with none, the learned share (the
+# default) or most of the output from the ridge read-out (readout_blend 0, -1, 0.85; 0.85
+# suits the real takes and costs the joerg corpus 1 degree, README). The per-state
+# regression stays off (three times the jerk for no accuracy on the seed-7 and seed-8
+# development corpora), and the smoothing and follower stay as shipped (the unsmoothed row
+# shows what they do).
 DEFAULT_TRAINING_GRID = [
     {},
     {'split_labels': False},

@@ -35,8 +35,10 @@ performer. Above ``max_frames`` training frames, a seeded subset of the takes is
 that training at scale pays a bounded extra cost.
 """
 
-from finger_synth.learn.feature_streams import HandFeatureStream
-from finger_synth.learn.features import HandFeatureSpec
+import concurrent.futures
+import multiprocessing
+
+from finger_synth.learn.features import hand_features, HandFeatureSpec
 from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.learn.ridge_readout import RIDGE_FOLLOW_TIME, RidgeBlend
 from finger_synth.learn.take_folds import k_folds, take_blocks
@@ -116,13 +118,14 @@ def held_out_streams(model, take, side, sensor_seed, noise=None):
     sensor = SimulatedSensor(SensorNoise() if noise is None else noise,
                              sensor_seed).apply(take.skeleton)
     delivered = np.searchsorted(np.asarray(take.skeleton.times), sensor.times)
-    stream = HandFeatureStream(side, HandFeatureSpec.from_dict(model.feature_spec))
+    # The batch features are the streamed ones exactly (test_learn_features), at a tenth of
+    # the cost.
+    features = hand_features(sensor, side, HandFeatureSpec.from_dict(model.feature_spec))
     estimator = model.estimator(side, **dict(READOUT, readout_blend=0.0))
     hhmm = model.hands[side]
     ridge = RidgeBlend(hhmm.readout_gain_, hhmm.readout_offset_, 1.0, RIDGE_FOLLOW_TIME)
     outputs, ridges = [], []
-    for i in range(len(sensor)):
-        h = stream.update(sensor.frame(i))
+    for h in features:
         out = estimator.filter(h)
         outputs.append(out.fingers)
         ridges.append(ridge.mix(h, out.fingers) if out.valid else ridge.hold(out.fingers))
@@ -152,7 +155,36 @@ def best_share(hhmm, ridge, truth):
     return float(np.clip(np.sum(apart * error) / spread, 0.0, 1.0))
 
 
-def fit_readout_share(takes, sides, train, folds=3, seed=0, max_frames=None, progress=False):
+def fold_streams(train, train_takes, held_takes, held_index, sides, seed=0):
+    """
+    Train one inner fold and stream its held-out takes (a pool task).
+
+    Parameters
+    ----------
+    train : callable
+        As :func:`fit_readout_share`.
+    train_takes, held_takes : list[finger_synth.learn.takes.Take]
+        The fold's training and held-out takes.
+    held_index : list[int]
+        The held-out takes' indices among the pieces (their sensor seeds).
+    sides : sequence of str
+        The hands.
+    seed : int
+        Base seed, as :func:`fit_readout_share`.
+
+    Returns
+    -------
+    dict side -> list of (hhmm, ridge, truth), one per held-out take, as
+    :func:`held_out_streams`.
+
+    """
+    model = train(train_takes)
+    return {side: [held_out_streams(model, take, side, seed + SENSOR_SEED_OFFSET + i)
+                   for take, i in zip(held_takes, held_index)] for side in sides}
+
+
+def fit_readout_share(takes, sides, train, folds=3, seed=0, max_frames=None, progress=False,
+                      workers=1):
     """
     Learn each hand's ridge share by cross-validation on the training takes.
 
@@ -164,11 +196,14 @@ def fit_readout_share(takes, sides, train, folds=3, seed=0, max_frames=None, pro
         The hands.
     train : callable
         ``train(takes) -> FingerModel`` with a ridge read-out (training's own settings, without
-        this cross-validation).
+        this cross-validation); picklable when ``workers`` > 1.
     folds, seed, max_frames
         As :func:`share_folds`.
     progress : bool
         Report each fold on stderr.
+    workers : int
+        Processes that run the folds (spawned; 1: in this process). The shares are the same
+        for any number: the folds' streams are gathered in fold order.
 
     Returns
     -------
@@ -176,16 +211,23 @@ def fit_readout_share(takes, sides, train, folds=3, seed=0, max_frames=None, pro
 
     """
     pieces, splits = share_folds(takes, folds, seed, max_frames)
-    streams = {side: ([], [], []) for side in sides}
-    for n, (train_index, test_index) in enumerate(splits):
-        model = train([pieces[i] for i in train_index])
-        for i in test_index:
-            for side in sides:
-                for kept, rows in zip(streams[side], held_out_streams(
-                        model, pieces[i], side, seed + SENSOR_SEED_OFFSET + i)):
-                    kept.append(rows)
-        report_progress(progress, f'ridge share: fold {n + 1}/{len(splits)} done')
-    shares = {}
-    for side, rows in streams.items():
-        shares[side] = best_share(*(np.concatenate(r) for r in rows)) if rows[0] else None
-    return shares
+    jobs = [([pieces[i] for i in train_index], [pieces[i] for i in test_index], test_index)
+            for train_index, test_index in splits]
+    streams = {side: [] for side in sides}
+
+    def gather(n, result):
+        for side in sides:
+            streams[side].extend(result[side])
+        report_progress(progress, f'ridge share: fold {n + 1}/{len(jobs)} done')
+
+    if workers > 1 and len(jobs) > 1:
+        with concurrent.futures.ProcessPoolExecutor(
+                min(workers, len(jobs)), mp_context=multiprocessing.get_context('spawn')) as pool:
+            futures = [pool.submit(fold_streams, train, *job, sides, seed) for job in jobs]
+            for n, future in enumerate(futures):
+                gather(n, future.result())
+    else:
+        for n, job in enumerate(jobs):
+            gather(n, fold_streams(train, *job, sides, seed))
+    return {side: best_share(*(np.concatenate([part[k] for part in parts]) for k in range(3)))
+            if parts else None for side, parts in streams.items()}

@@ -44,10 +44,10 @@ import numpy as np
 _CONSTANT_STD = 1e-9
 # Time constant of the ridge estimate's own follower, frames. 5 kept the solo corpus's jerk
 # ratio at 1.0 with the fixed share 0.4; with the learned share (0.65 to 0.85 for solo's idle
-# arm) it let that hand's sensor jitter through (solo seed 1: jerk ratio 2.32), and 8 brings it
-# back inside 0.5 to 2 (1.88) for 0.05 deg there, with the real takes' error no worse (README,
+# arm) it let that hand's sensor jitter through (solo seed 1: jerk ratio 2.32). 6 brings it
+# back inside 0.5 to 2 (1.95); 8 did too (1.88) but cost joerg seed 0 a frame of lag (README,
 # "The ridge share learned in training").
-RIDGE_FOLLOW_TIME = 8.0
+RIDGE_FOLLOW_TIME = 6.0
 # ``readout_blend`` LEARNED_BLEND: the share training learned for the model
 # (:mod:`~finger_synth.learn.readout_share`); a model file without one (written before it was
 # learned) runs with UNLEARNED_BLEND, the fixed share shipped before.

@@ -35,6 +35,7 @@ at least half its frames (else ''), a sub-model with the most common label among
 
 import concurrent.futures
 import dataclasses
+import functools
 import multiprocessing
 import time
 
@@ -53,6 +54,11 @@ from finger_synth.learn.wrist_signal import wrist_signal
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.motion.sides import hand_sides, SIDES
 import numpy as np
+
+
+# The ridge share's cross-validation (three inner trainings on two thirds of the takes, and
+# the estimator over all of them) costs about this many trainings of the takes.
+SHARE_COST = 4
 
 
 @dataclasses.dataclass
@@ -214,6 +220,7 @@ def train_takes(takes, hands='both', params=None, progress=False, mapping=None,
     spec, signals = fitted_spec(takes, params, sides)
     models = {}
     summary = {'takes': len(takes), 'frames': int(sum(len(t) for t in takes)), 'hands': {}}
+    asked_workers = workers
     workers = train_workers(workers, summary['frames'])
     summary['workers'] = workers
     if workers == 1:
@@ -234,7 +241,7 @@ def train_takes(takes, hands='both', params=None, progress=False, mapping=None,
                 models[side], summary['hands'][side] = hands_done[side].result()
     if params.readout_ridge is not None:
         readouts = fit_ridge_readout(takes, sides, spec, params.readout_ridge, params.seed)
-        shares = _readout_shares(takes, hands, params, progress, None if workers > 1 else 1)
+        shares = _readout_shares(takes, hands, params, progress, asked_workers)
         summary['readout_share'] = shares
         for side in sides:
             models[side].set_readout(*readouts[side], shares.get(side))
@@ -253,14 +260,16 @@ def _readout_shares(takes, hands, params, progress, workers):
     if not params.readout_share_folds:
         return {}
     inner = dataclasses.replace(params, readout_share_folds=0)
-
-    def train_fold(fold_takes):
-        return train_takes(fold_takes, hands, inner, workers=workers)
-
+    # The cross-validation costs about four trainings of the takes, so a pool of processes
+    # pays off on a smaller corpus than training's own.
+    workers = train_workers(workers, SHARE_COST * sum(len(t) for t in takes))
     report_progress(progress, f'ridge share: {params.readout_share_folds}-fold '
-                              'cross-validation on the training takes')
-    return fit_readout_share(takes, hand_sides(hands), train_fold, params.readout_share_folds,
-                             params.seed, params.readout_share_frames, progress)
+                              f'cross-validation on the training takes ({workers} '
+                              f'process{"es" if workers > 1 else ""})')
+    return fit_readout_share(takes, hand_sides(hands),
+                             functools.partial(train_takes, hands=hands, params=inner),
+                             params.readout_share_folds, params.seed,
+                             params.readout_share_frames, progress, workers)
 
 
 def train(data_dirs, skeleton=None, hands='both', params=None, progress=True, workers=1):

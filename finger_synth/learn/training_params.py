@@ -165,7 +165,8 @@ class TrainingParams:
         more training on the takes (at most ``readout_share_frames`` of them).
     readout_share_frames : int
         Above this many training frames the share is learned on a seeded subset of whole
-        takes holding about this many (30 minutes at 30 Hz by default), which bounds its cost.
+        takes holding about this many (10 minutes at 30 Hz by default; the share is one number
+        per hand), which bounds its cost.
 
     """
 
@@ -191,7 +192,7 @@ class TrainingParams:
     hhmm: dict = dataclasses.field(default_factory=lambda: dict(DEFAULT_HHMM))
     readout_ridge: float = 0.1
     readout_share_folds: int = 3
-    readout_share_frames: int = 54000
+    readout_share_frames: int = 18000
 
     def __post_init__(self):
         """Validate; TrainingParamError naming the bad field."""

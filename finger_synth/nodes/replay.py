@@ -129,9 +129,8 @@ class ReplayNode(Node):
         return False
 
     def _wait_for_acknowledgements(self, timeout_s=10.0):
-        # Reliable messages still in flight would be lost if the process left right away; a
-        # subscriber whose own side of discovery lags (a loaded machine: once more than 2 s)
-        # acknowledges them only once it has matched us. Best-effort topics return at once.
+        # Reliable messages in flight would be lost if the process left now; a subscriber
+        # whose side of discovery lags (once over 2 s, loaded) acknowledges once matched.
         for publisher in self._topic_publishers.values():
             publisher.wait_for_all_acked(Duration(seconds=timeout_s))
 
