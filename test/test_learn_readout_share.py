@@ -68,9 +68,11 @@ def test_folds_are_takes_when_there_are_enough_and_guarded_blocks_of_a_single_ta
                                 fingers={s: a[:150] for s, a in takes[0].fingers.items()},
                                 labels=list(takes[0].labels[:150]))
     assert readout_share.share_folds([short], 3)[1] == []
-    pieces, folds = readout_share.share_folds(takes, 2, seed=0, max_frames=1)
-    # One take kept, cut into two blocks (and their guarded neighbours).
+    # Above the cap, a subset of the takes; one take longer than the cap is cut to it, so a
+    # long take costs no more than many short ones.
+    pieces, folds = readout_share.share_folds(takes, 2, seed=0, max_frames=250)
     assert len({piece.name.split('@')[0] for piece in pieces}) == 1 and len(folds) == 2
+    assert sum(len(pieces[i]) for _, held in folds for i in held) == 250
 
 
 def test_training_learns_a_share_per_hand_that_the_model_file_keeps(takes, tmp_path):

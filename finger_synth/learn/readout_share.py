@@ -41,7 +41,7 @@ import multiprocessing
 from finger_synth.learn.features import hand_features, HandFeatureSpec
 from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.learn.ridge_readout import RIDGE_FOLLOW_TIME, RidgeBlend
-from finger_synth.learn.take_folds import k_folds, take_blocks
+from finger_synth.learn.take_folds import cut_take, k_folds, take_blocks
 from finger_synth.learn.takes import report_progress
 from finger_synth.sensor.simulator import SensorNoise, SimulatedSensor
 import numpy as np
@@ -64,7 +64,8 @@ def share_folds(takes, folds, seed=0, max_frames=None):
     seed : int
         Seed of the fold shuffle and of the subset.
     max_frames : int or None
-        Above this many frames, a seeded subset of whole takes holding about this many.
+        Above this many frames, a seeded subset of the takes holding about this many (at most
+        twice), a take longer than this cut to its first ``max_frames`` frames.
 
     Returns
     -------
@@ -79,8 +80,11 @@ def share_folds(takes, folds, seed=0, max_frames=None):
         for i in order:
             if total >= max_frames:
                 break
-            kept.append(takes[i])
-            total += len(takes[i])
+            take = takes[i]
+            if len(take) > max_frames:  # one long take: its first max_frames frames
+                take = cut_take(take, 0, max_frames, take.name)
+            kept.append(take)
+            total += len(take)
         takes = kept
     if len(takes) >= folds:
         return takes, k_folds(len(takes), folds, seed)

@@ -39,7 +39,7 @@ def k_folds(n_takes, k, seed=0):
 GUARD_SECONDS = 1.0
 
 
-def _cut(take, start, end, name):
+def cut_take(take, start, end, name):
     """Return frames ``start:end`` of ``take`` as a take of its own named ``name``."""
     index = slice(start, end)
     return dataclasses.replace(
@@ -91,7 +91,7 @@ def take_blocks(takes, k, guard_seconds=GUARD_SECONDS):
     def piece(take, start, end, name):
         if name not in index:
             index[name] = len(pieces)
-            pieces.append(_cut(take, start, end, name))
+            pieces.append(cut_take(take, start, end, name))
         return index[name]
 
     for take in takes:
