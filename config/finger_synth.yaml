@@ -30,7 +30,7 @@ finger_synth_node:
     follow_time: 3.0
     follow_feedforward: 1.0
     # Share 0..1 of the output from the model's ridge read-out; -1: the share training learned
-    # for each hand (a model trained without a ridge read-out: 0).
+    # for each hand (0.4 when it learned none; a model without a ridge read-out: 0).
     readout_blend: -1.0
     # Exponential smoothing of the published output (0: none).
     smoothing_time_constant: 0.0

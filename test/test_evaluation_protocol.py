@@ -132,6 +132,9 @@ def test_tuner_sees_only_training_takes(corpus):
     chosen = method.fold_settings[0]
     assert chosen['estimator']['smoothing'] in (0.0, 4.0)
     assert chosen['tuning']['candidates'] == 2
+    # The share the fold's model learned is in the report, for the hand it was trained on.
+    assert set(chosen['readout_share']) == {'right'}
+    assert 0.0 <= chosen['readout_share']['right'] <= 1.0
 
 
 def test_transition_swap_keeps_gaussians(corpus):

@@ -53,8 +53,9 @@ def add_arguments(parser):
                              'options above override it')
     parser.add_argument('--workers', type=int, default=None, metavar='N',
                         help='processes that compute features and cluster phases (default: 2, '
-                             'at most the CPUs, from 30,000 frames, else 1); the model is the '
-                             'same for any number')
+                             'at most the CPUs, from 30,000 frames, else 1) and run the ridge '
+                             "share's inner folds (default: 2 from 7,500 frames); the model is "
+                             'the same for any number')
     parser.add_argument('--summary-json', default=None, metavar='PATH',
                         help='also write the training summary as JSON (folder created)')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')

@@ -140,7 +140,8 @@ class HHMMMethod:
         self.current_estimator = estimator
         self.model = cached_model(takes, hands, training, cache)
         self.fold_settings.append({'training': training, 'estimator': estimator,
-                                   'tuning': info})
+                                   'tuning': info, 'readout_share': self.model.metadata[
+                                       'summary'].get('readout_share')})
         return self
 
     def predict(self, held, side, classes, features):

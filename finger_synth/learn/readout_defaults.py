@@ -71,8 +71,8 @@ def usable_readout(hhmm, options: dict) -> tuple[dict, str | None]:
                 'readout_blend 0')
     if blend == LEARNED_BLEND and getattr(hhmm, 'readout_share_', None) is None:
         return (dict(options, readout_blend=learned_blend(hhmm)),
-                'the model has no learned ridge share (trained before readout_share_folds): '
-                f'readout_blend {learned_blend(hhmm):g}')
+                'the model has no learned ridge share (readout_share_folds 0, takes too few '
+                f'to split, or a file from before): readout_blend {learned_blend(hhmm):g}')
     return dict(options), None
 
 

@@ -218,15 +218,19 @@ def fit_readout_share(takes, sides, train, folds=3, seed=0, max_frames=None, pro
     jobs = [([pieces[i] for i in train_index], [pieces[i] for i in test_index], test_index)
             for train_index, test_index in splits]
     streams = {side: [] for side in sides}
+    workers = min(workers, len(jobs)) if len(jobs) > 1 else 1
+    report_progress(progress, f'ridge share: cross-validation over {len(jobs)} inner folds '
+                              f'({workers} process{"es" if workers > 1 else ""})' if jobs else
+                    f'ridge share: the takes do not split into {folds} folds; none learned')
 
     def gather(n, result):
         for side in sides:
             streams[side].extend(result[side])
         report_progress(progress, f'ridge share: fold {n + 1}/{len(jobs)} done')
 
-    if workers > 1 and len(jobs) > 1:
+    if workers > 1:
         with concurrent.futures.ProcessPoolExecutor(
-                min(workers, len(jobs)), mp_context=multiprocessing.get_context('spawn')) as pool:
+                workers, mp_context=multiprocessing.get_context('spawn')) as pool:
             futures = [pool.submit(fold_streams, train, *job, sides, seed) for job in jobs]
             for n, future in enumerate(futures):
                 gather(n, future.result())

@@ -263,9 +263,6 @@ def _readout_shares(takes, hands, params, progress, workers):
     # The cross-validation costs about four trainings of the takes, so a pool of processes
     # pays off on a smaller corpus than training's own.
     workers = train_workers(workers, SHARE_COST * sum(len(t) for t in takes))
-    report_progress(progress, f'ridge share: {params.readout_share_folds}-fold '
-                              f'cross-validation on the training takes ({workers} '
-                              f'process{"es" if workers > 1 else ""})')
     return fit_readout_share(takes, hand_sides(hands),
                              functools.partial(train_takes, hands=hands, params=inner),
                              params.readout_share_folds, params.seed,

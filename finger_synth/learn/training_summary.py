@@ -48,8 +48,9 @@ def format_summary(summary):
              f'frame-states: {states}']
     shares = summary.get('readout_share') or {}
     if shares:
+        unsplit = '- (the takes do not split into its folds; readout_blend -1 reads 0.4)'
         lines.append('ridge share (learned): ' + ', '.join(
-            f'{side} {"- (too little data)" if share is None else f"{share:.2f}"}'
+            f'{side} {unsplit if share is None else f"{share:.2f}"}'
             for side, share in shares.items()))
     lines.append(f'training time: {summary["seconds"]:.1f} s')
     if 'load_seconds' in summary:

@@ -60,8 +60,8 @@ PARAMETERS = {
     'follow_feedforward': (READOUT['follow_feedforward'],
                            "share 0..1 of the target's velocity fed forward into the follower"),
     'readout_blend': (READOUT['readout_blend'], "share 0..1 of the output from the model's "
-                      'ridge read-out; -1: the share training learned for each hand (0 for a '
-                      'model trained without one)'),
+                      'ridge read-out; -1: the share training learned for each hand (0.4 when '
+                      'it learned none; 0 for a model without a ridge read-out)'),
     'smoothing_time_constant': (0.0, 'exponential output smoothing, s (0: none)'),
     'fallback': ('ease', 'when input is lost or invalid: ' + ', '.join(f.value for f in Fallback)),
     'fallback_time_constant': (0.3, 'time constant of the ease to the relaxed pose, s'),
