@@ -16,6 +16,8 @@
 
 import json
 
+from finger_synth.learn.ridge_readout import UNLEARNED_BLEND
+
 
 def format_table1(summary):
     """
@@ -48,7 +50,8 @@ def format_summary(summary):
              f'frame-states: {states}']
     shares = summary.get('readout_share') or {}
     if shares:
-        unsplit = '- (the takes do not split into its folds; readout_blend -1 reads 0.4)'
+        unsplit = ('- (the takes do not split into its folds; readout_blend -1 reads '
+                   f'{UNLEARNED_BLEND:g})')
         lines.append('ridge share (learned): ' + ', '.join(
             f'{side} {unsplit if share is None else f"{share:.2f}"}'
             for side, share in shares.items()))

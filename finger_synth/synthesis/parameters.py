@@ -24,6 +24,7 @@ and :func:`resolve_hands` decides which hands a model can give.
 from finger_synth.learn.estimator import OUTPUT_MODES
 from finger_synth.learn.model_file import load_model
 from finger_synth.learn.readout_defaults import READOUT, regression_mode, REGRESSION_MODES
+from finger_synth.learn.ridge_readout import UNLEARNED_BLEND
 from finger_synth.motion.sides import HANDS
 from finger_synth.synthesis.easing import Fallback, ShaperConfig
 from finger_synth.synthesis.joint_limits import read_joint_limits
@@ -60,8 +61,9 @@ PARAMETERS = {
     'follow_feedforward': (READOUT['follow_feedforward'],
                            "share 0..1 of the target's velocity fed forward into the follower"),
     'readout_blend': (READOUT['readout_blend'], "share 0..1 of the output from the model's "
-                      'ridge read-out; -1: the share training learned for each hand (0.4 when '
-                      'it learned none; 0 for a model without a ridge read-out)'),
+                      'ridge read-out; -1: the share training learned for each hand '
+                      f'({UNLEARNED_BLEND:g} when it learned none; 0 for a model without a ridge '
+                      'read-out)'),
     'smoothing_time_constant': (0.0, 'exponential output smoothing, s (0: none)'),
     'fallback': ('ease', 'when input is lost or invalid: ' + ', '.join(f.value for f in Fallback)),
     'fallback_time_constant': (0.3, 'time constant of the ease to the relaxed pose, s'),
