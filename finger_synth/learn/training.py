@@ -241,7 +241,8 @@ def train_takes(takes, hands='both', params=None, progress=False, mapping=None,
                 models[side], summary['hands'][side] = hands_done[side].result()
     if params.readout_ridge is not None:
         readouts = fit_ridge_readout(takes, sides, spec, params.readout_ridge, params.seed)
-        shares = _readout_shares(takes, hands, params, progress, asked_workers)
+        shares = _readout_shares(takes, hands, params, progress, asked_workers,
+                                 summary['frames'])
         summary['readout_share'] = shares
         for side in sides:
             models[side].set_readout(*readouts[side], shares.get(side))
@@ -255,14 +256,14 @@ def train_takes(takes, hands='both', params=None, progress=False, mapping=None,
                        training_params=params.to_dict(), fingerprint='', metadata=metadata)
 
 
-def _readout_shares(takes, hands, params, progress, workers):
+def _readout_shares(takes, hands, params, progress, workers, n_frames):
     """Each hand's learned ridge share (:mod:`~finger_synth.learn.readout_share`), or {}."""
     if not params.readout_share_folds:
         return {}
     inner = dataclasses.replace(params, readout_share_folds=0)
     # The cross-validation costs about four trainings of the takes, so a pool of processes
     # pays off on a smaller corpus than training's own.
-    workers = train_workers(workers, SHARE_COST * sum(len(t) for t in takes))
+    workers = train_workers(workers, SHARE_COST * n_frames)
     return fit_readout_share(takes, hand_sides(hands),
                              functools.partial(train_takes, hands=hands, params=inner),
                              params.readout_share_folds, params.seed,
