@@ -19,6 +19,7 @@ import json
 
 from finger_synth.evaluation.synthetic import waving_frames
 from finger_synth.learn import features
+from finger_synth.learn.feature_history import FeatureHistory, step_histories
 from finger_synth.learn.feature_streams import (BodyFeatureStream, HandFeatureStream,
                                                 update_body_streams)
 from finger_synth.learn.features import hand_features, HandFeatureSpec
@@ -143,6 +144,41 @@ def test_bodies_stepped_together_give_each_bodys_own_rows_exactly(mirror_left):
         update_body_streams(streams[:2], [skeletons[0].frame(0), kinect.SensorFrame(
             time=0.0, positions=np.zeros((3, 3)), orientations=np.zeros((3, 4)),
             tracking=np.zeros(3, np.int8), body_id=1)])
+
+
+@pytest.mark.parametrize('smoothing', [0.0, 0.6])
+def test_histories_stepped_together_move_as_each_ones_own_step(smoothing):
+    # Every group (velocities and wrist angles too), rows that restart (first frames, a gap,
+    # time standing still) among rows in their steady branch: the rows and the histories'
+    # states must be bit-equal to stepping each history alone.
+    spec = HandFeatureSpec(groups=tuple(features.GROUP_SIZES), smoothing=smoothing)
+    rng = np.random.default_rng(21)
+    n = 5
+    alone = [FeatureHistory() for _ in range(n)]
+    together = [FeatureHistory() for _ in range(n)]
+    times = np.zeros(n)
+    for frame in range(40):
+        times = times + 1 / 30
+        if frame == 12:
+            times[1] += 1.0  # past max_gap: that row restarts
+        if frame == 20:
+            times[3] -= 1 / 30  # time stands still: that row restarts
+        joints = rng.normal(size=(n, 3, 3))
+        directions = rng.normal(size=(n, 4, 3))
+        directions /= np.linalg.norm(directions, axis=-1, keepdims=True)
+        lengths = rng.uniform(0.5, 0.7, n)
+        rest = rng.normal(size=(n, 3))
+        expected = np.array([h.step(float(times[k]), joints[k], directions[k],
+                                    float(lengths[k]), rest[k], spec)
+                             for k, h in enumerate(alone)])
+        rows = step_histories(together, times, joints, directions, lengths, rest, spec)
+        np.testing.assert_array_equal(rows, expected)
+        for mine, theirs in zip(together, alone):
+            assert (mine.length_sum, mine.length_count, mine.time, mine.distance,
+                    mine.speed) == (theirs.length_sum, theirs.length_count, theirs.time,
+                                    theirs.distance, theirs.speed)
+            np.testing.assert_array_equal(mine.joints, theirs.joints)
+    assert np.abs(expected[:, spec.n_features - 3:]).max() > 0  # the wrist angles are there
 
 
 def test_missing_joint_gives_a_nan_row_and_keeps_the_history():

@@ -19,10 +19,16 @@ The temporal state of the hand features h_t (:mod:`finger_synth.learn.features`)
 The body size (the running mean arm length that scales the joints to arm lengths), the
 exponentially smoothed joints, velocities and wrist speed, restarted after a gap: one
 :class:`FeatureHistory` per hand, stepped by the batch ``hand_features`` and the streaming
-``HandFeatureStream`` alike, so both give the same numbers.
+``HandFeatureStream`` alike, so both give the same numbers. :func:`step_histories` steps the
+histories of many hands at once (the node's bodies): its steady branch is the step's
+arithmetic elementwise over rows, and any row in a restart branch sends all rows through
+their own step, so the numbers stay the same to the bit (a test holds both to that).
 """
 
 import numpy as np
+
+# step_histories of this many rows or fewer steps each history alone (as fast, and simpler).
+_ONE_BY_ONE = 2
 
 
 def _in_hand_frame(hand, thumb, v):
@@ -118,3 +124,84 @@ class FeatureHistory:
             parts['wrist_angles'] = _in_hand_frame(directions[2], directions[-1],
                                                    directions[1])
         return np.concatenate([np.asarray(parts[g], float) for g in spec.groups])
+
+
+def step_histories(histories, times, joints, directions, arm_length, rest, spec):
+    """
+    :meth:`FeatureHistory.step` of N histories at once (the hands of several bodies).
+
+    Parameters
+    ----------
+    histories : sequence of FeatureHistory
+        N distinct histories; each moves as its own ``step`` would move it.
+    times : np.ndarray, shape (N,)
+        Frame times, seconds.
+    joints : np.ndarray, shape (N, 3, 3)
+        Shoulder, elbow, wrist per row, metres.
+    directions : np.ndarray, shape (N, 3 or 4, 3)
+        Unit bone vectors per row.
+    arm_length : np.ndarray, shape (N,)
+        Upper arm plus forearm per row, metres.
+    rest : np.ndarray, shape (N, 3)
+        Rest wrist per row, arm lengths.
+    spec : HandFeatureSpec
+        One spec for all rows.
+
+    Returns
+    -------
+    np.ndarray, shape (N, spec.n_features)
+        Unweighted rows; row k is exactly ``histories[k].step`` of row k.
+
+    """
+    previous_time = np.array([np.nan if h.time is None or h.speed is None else h.time
+                              for h in histories])
+    dt = times - previous_time
+    # Up to two rows (one body) one by one are as fast. A row that restarts, or whose speed
+    # restarted last frame, takes the scalar step's branches: then all rows go one by one
+    # (a body's first frames, a gap).
+    if len(histories) <= _ONE_BY_ONE or not np.all((dt > 0) & (dt <= spec.max_gap)):
+        return np.array([h.step(float(t), j, d, float(a), r, spec) for h, t, j, d, a, r
+                         in zip(histories, times, joints, directions, arm_length, rest)])
+    # Every row is in its steady branch: the scalar step's operations, elementwise, in order.
+    length_sum = np.array([h.length_sum for h in histories]) + arm_length
+    length_count = np.array([h.length_count for h in histories]) + 1
+    joints = joints / (length_sum / length_count)[:, None, None]
+    previous_joints = np.array([h.joints for h in histories])
+    keep = spec.smoothing
+    if keep > 0:
+        joints = keep * previous_joints + (1.0 - keep) * joints
+    wrist = joints[:, 2] - joints[:, 0]
+    offset = wrist - rest
+    distance = np.sqrt((offset * offset).sum(axis=-1))
+    velocity = (joints - previous_joints) / dt[:, None, None]
+    wrist_velocity = velocity[:, 2] - velocity[:, 0]
+    speed = np.sqrt((wrist_velocity * wrist_velocity).sum(axis=-1))
+    previous_speed = np.array([h.speed for h in histories])
+    if keep > 0:
+        speed = keep * previous_speed + (1.0 - keep) * speed
+    delta_d = (distance - np.array([h.distance for h in histories])) / dt
+    delta_v = (speed - previous_speed) / dt
+    for k, history in enumerate(histories):
+        history.length_sum = float(length_sum[k])
+        history.length_count = int(length_count[k])
+        history.time = float(times[k])
+        history.joints = joints[k]
+        history.distance = float(distance[k])
+        history.speed = float(speed[k])
+    parts = {
+        'upper_arm': directions[:, 0],
+        'forearm': directions[:, 1],
+        'hand': directions[:, 2],
+        'thumb': directions[:, -1],
+        'shoulder_velocity': velocity[:, 0],
+        'elbow_velocity': velocity[:, 1],
+        'wrist_velocity': velocity[:, 2],
+        'delta_d': delta_d[:, None],
+        'delta_v': delta_v[:, None],
+        'wrist_position': wrist,
+        'distance': distance[:, None],
+    }
+    if 'wrist_angles' in spec.groups:
+        parts['wrist_angles'] = np.array([_in_hand_frame(d[2], d[-1], d[1])
+                                          for d in directions])
+    return np.concatenate([parts[g] for g in spec.groups], axis=1)

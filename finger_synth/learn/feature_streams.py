@@ -25,7 +25,7 @@ The rows are those :func:`finger_synth.learn.features.hand_features` gives.
 node agree to the bit.
 """
 
-from finger_synth.learn.feature_history import FeatureHistory
+from finger_synth.learn.feature_history import FeatureHistory, step_histories
 from finger_synth.learn.features import HandFeatureSpec, MIRROR, rows_geometry
 from finger_synth.motion.sides import check_side
 from finger_synth.sensor import kinect
@@ -81,7 +81,8 @@ class BodyFeatureStream:
         whose joints are missing gets a NaN row.
         """
         positions, tracking = self._gather(frame)
-        return self._step(frame, rows_geometry(positions, tracking, self._mirror, self.spec), 0)
+        geometry = rows_geometry(positions, tracking, self._mirror, self.spec)
+        return _step_streams([self], [frame], geometry)[0]
 
     def _gather(self, frame):
         """Return the hands' joints of ``frame``: positions (K, J, 3), tracking (K, J)."""
@@ -91,17 +92,6 @@ class BodyFeatureStream:
             raise ValueError(f'frame: expected positions (25, 3) and tracking (25,), got '
                              f'{positions.shape} and {tracking.shape}')
         return positions[self._needed], tracking[self._needed]
-
-    def _step(self, frame, geometry, first):
-        """Advance the histories on geometry rows ``first``.. (one per hand); return h_t."""
-        out = np.full((len(self.sides), self.spec.n_features), np.nan)
-        for k in np.flatnonzero(geometry['valid'][first:first + len(self.sides)]):
-            row = first + k
-            out[k] = self._histories[k].step(float(frame.time), geometry['joints'][row],
-                                             geometry['directions'][row],
-                                             geometry['arm_length'][row], self._rest[k],
-                                             self.spec) * self._weights
-        return out
 
 
 def update_body_streams(streams, frames):
@@ -133,9 +123,30 @@ def update_body_streams(streams, frames):
         mirror = np.concatenate([mirror] * len(streams))
     geometry = rows_geometry(np.concatenate([g[0] for g in gathered]),
                              np.concatenate([g[1] for g in gathered]), mirror, streams[0].spec)
-    n = len(streams[0].sides)
-    return [stream._step(frame, geometry, i * n)
-            for i, (stream, frame) in enumerate(zip(streams, frames))]
+    return _step_streams(streams, frames, geometry)
+
+
+def _step_streams(streams, frames, geometry):
+    """
+    Advance the histories of streams of one spec and sides on their geometry rows.
+
+    Row ``i * len(sides) + k`` of ``geometry`` is hand k of stream i. Returns each stream's
+    (len(sides), n_features) h_t: NaN rows where the geometry is invalid, the valid rows
+    through one :func:`step_histories` (exactly each history's own step).
+    """
+    first = streams[0]
+    n_sides = len(first.sides)
+    out = np.full((len(streams) * n_sides, first.spec.n_features), np.nan)
+    valid = np.flatnonzero(geometry['valid'])
+    if valid.size:
+        times = np.repeat([float(frame.time) for frame in frames], n_sides)[valid]
+        histories = [streams[row // n_sides]._histories[row % n_sides] for row in valid]
+        rest = np.array([first._rest[row % n_sides] for row in valid])
+        out[valid] = step_histories(histories, times, geometry['joints'][valid],
+                                    geometry['directions'][valid],
+                                    geometry['arm_length'][valid], rest,
+                                    first.spec) * first._weights
+    return [out[i * n_sides:(i + 1) * n_sides] for i in range(len(streams))]
 
 
 class HandFeatureStream:
