@@ -283,6 +283,9 @@ def test_the_node_reads_out_the_share_the_model_learned_unless_given_one(context
         try:
             ridge = node.synthesizer._new_hand('right').estimator._ridge
             assert (ridge and ridge.blend) == expected
+            # What the start-up log says each hand runs.
+            how = 'learned' if given is None else 'readout_blend'
+            assert node.synthesizer.readout_shares()['right'] == (expected or 0.0, how)
         finally:
             node.destroy_node()
     with pytest.raises(StartupError, match=r'readout_blend must be in \[0, 1\] or -1'):

@@ -85,9 +85,10 @@ class FingerSynthNode(Node):
         self.create_subscription(TFMessage, '/tf', self._on_tf, TF_QOS, raw=True)
         self.create_timer(1.0 / values['fallback_rate'], self._on_timer)
         self.published = 0
-        hands = ', '.join(self.synthesizer.config.sides)
+        shares = ', '.join(f'{side} {share:.2f} ({how})' for side, (share, how)
+                           in self.synthesizer.readout_shares().items())
         self.get_logger().info(
-            f"model {values['model_path']} ({hands}); listening to /tf under "
+            f"model {values['model_path']} (ridge share {shares}); listening to /tf under "
             f"'{self.sensor_frame}', publishing {self.output_topic}")
 
     # -- set-up ---------------------------------------------------------------------------

@@ -29,6 +29,7 @@ from finger_synth.learn.feature_streams import BodyFeatureStream
 from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.readout_defaults import (LEARNED_BLEND, READOUT, regression_mode,
                                                  REGRESSION_MODES, usable_readout)
+from finger_synth.learn.ridge_readout import learned_blend
 from finger_synth.motion.finger_angles import joint_names as default_joint_names
 from finger_synth.motion.sides import hand_sides
 from finger_synth.sensor.kinect import JOINT_INDEX, SNAKE_NAMES
@@ -173,6 +174,22 @@ class FingerSynthesizer:
                                                            self.config.sides),
                                         self.config.body_ids)
         self.bodies: dict[int, BodySynthesizer] = {}
+
+    def readout_shares(self) -> dict:
+        """
+        Return each hand's ridge share as its estimators run it (for the start-up log).
+
+        ``{side: (share, how)}``: the share in [0, 1] and ``'learned'`` when it is the one
+        training learned (``readout_blend`` -1), else ``'readout_blend'``.
+        """
+        shares = {}
+        for side in self.config.sides:
+            blend = self.estimator_options[side]['readout_blend']
+            if blend == LEARNED_BLEND:
+                shares[side] = (learned_blend(self.model.hands[side]), 'learned')
+            else:
+                shares[side] = (float(blend), 'readout_blend')
+        return shares
 
     def joint_names(self, side: str) -> list:
         """URDF joint names of one hand, in output order."""
