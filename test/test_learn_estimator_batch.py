@@ -75,6 +75,9 @@ OPTIONS = [
      'output_threshold': 0.0},
     {'output': 'likeliest', 'regression': True, 'prune_threshold': 1e-3,
      'output_threshold': 0.05, 'max_gap': 5},
+    # Most predictions under the threshold in every state: the rule for a row with none
+    # above it (keep the states that carry any) in both paths.
+    {'output': 'mixture', 'prune_threshold': 0.9},
 ]
 
 

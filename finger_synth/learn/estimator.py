@@ -102,6 +102,32 @@ def _check_options(output, regression, smoothing, prune_threshold, output_thresh
         raise ValueError(f'follow_feedforward must be in [0, 1], got {follow_feedforward}')
 
 
+def prune_mask(predicted, threshold):
+    """
+    Return the states the recursion keeps of predictions, and how many.
+
+    Parameters
+    ----------
+    predicted : np.ndarray, shape (S,) or (B, S)
+        Predicted state probabilities, one row per hand.
+    threshold : float
+        The prune threshold; a row with no state above it keeps those above 0.
+
+    Returns
+    -------
+    (keep, n_active): bool array of ``predicted``'s shape, and the kept count per row (an int
+    array of shape () or (B,)).
+
+    """
+    keep = predicted > threshold
+    n_active = np.count_nonzero(keep, axis=-1)
+    dead = n_active == 0
+    if np.any(dead):
+        keep = np.where(dead[..., None], predicted > 0, keep)
+        n_active = np.count_nonzero(keep, axis=-1)
+    return keep, n_active
+
+
 class FingerEstimator:
     """Frame-by-frame finger synthesis from hand features with a fitted HierarchicalHMM."""
 
@@ -280,10 +306,8 @@ class FingerEstimator:
         model = self._model
         predicted = (model.state_startprob_ if self._alpha is None
                      else model.predict_step(self._alpha))
-        keep = predicted > self.prune_threshold
-        if not keep.any():
-            keep = predicted > 0
-        return predicted, keep, int(np.count_nonzero(keep))
+        keep, n_active = prune_mask(predicted, self.prune_threshold)
+        return predicted, keep, int(n_active)
 
     def _missing(self):
         self._gap += 1

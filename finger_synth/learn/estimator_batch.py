@@ -35,6 +35,7 @@ This module is the estimator's companion: it reads and sets the estimator's recu
 ``_smoother``, ``_follower``, ``_ridge``, or ``_shape_output`` whole) as ``filter`` does.
 """
 
+from finger_synth.learn.estimator import prune_mask
 from finger_synth.learn.estimator_output import EstimatorOutput
 from finger_synth.learn.readout import follow_many
 from finger_synth.learn.ridge_readout import mix_many
@@ -108,13 +109,7 @@ def _step(estimators, hand_frames):
     first = estimators[0]
     model = first._model
     predicted = _predictions(estimators, model)
-    keep = predicted > first.prune_threshold
-    n_active = np.count_nonzero(keep, axis=1)
-    dead = n_active == 0
-    if dead.any():
-        # As filter: with every prediction under the threshold, the states that carry any.
-        keep[dead] = predicted[dead] > 0
-        n_active = np.count_nonzero(keep, axis=1)
+    keep, n_active = prune_mask(predicted, first.prune_threshold)
     union = keep.any(axis=0)
     columns = None
     if np.count_nonzero(union) <= _UNION_SHARE * model.n_states_:
