@@ -203,6 +203,10 @@ class RidgeBlend:
                           else None)
         self._last = None
 
+    def blended(self, fingers, ridge):
+        """Return ``(1 - b) fingers + b ridge``: arrays of one shape (..., F), radians."""
+        return (1.0 - self.blend) * fingers + self.blend * ridge
+
     def mix(self, h, fingers):
         """
         Blend one valid frame.
@@ -223,7 +227,7 @@ class RidgeBlend:
         if self._follower is not None:
             ridge = self._follower.update(ridge)
         self._last = ridge
-        return (1.0 - self.blend) * fingers + self.blend * ridge
+        return self.blended(fingers, ridge)
 
     def hold(self, fingers):
         """
@@ -243,7 +247,7 @@ class RidgeBlend:
             return fingers
         if self._follower is not None:
             self._last = self._follower.hold()
-        return (1.0 - self.blend) * fingers + self.blend * self._last
+        return self.blended(fingers, self._last)
 
 
 def mix_many(blends, hand_frames, fingers):
@@ -271,7 +275,7 @@ def mix_many(blends, hand_frames, fingers):
         ridge = follow_many([b._follower for b in blends], ridge)
     for blend, row in zip(blends, ridge):
         blend._last = row
-    return (1.0 - first.blend) * fingers + first.blend * ridge
+    return first.blended(fingers, ridge)
 
 
 def learned_blend(hhmm):
