@@ -23,8 +23,10 @@ from finger_synth.learn.features import hand_features, HandFeatureSpec
 from finger_synth.learn.hhmm import HierarchicalHMM
 from finger_synth.learn.model_file import load_model, ModelFileError, save_model
 from finger_synth.learn.readout_defaults import READOUT, usable_readout
-from finger_synth.learn.ridge_readout import LEARNED_BLEND, UNLEARNED_BLEND
+from finger_synth.learn.ridge_readout import (LEARNED_BLEND, RIDGE_FOLLOW_TIME, RidgeBlend,
+                                              UNLEARNED_BLEND)
 from finger_synth.learn.take_folds import GUARD_SECONDS
+from finger_synth.sensor.simulator import SensorNoise, SimulatedSensor
 import numpy as np
 import pytest
 from test_learn_training import write_corpus
@@ -92,7 +94,8 @@ def test_training_learns_a_share_per_hand_that_the_model_file_keeps(takes, tmp_p
         for i in held:
             for side in rows:
                 for kept, part in zip(rows[side], readout_share.held_out_streams(
-                        fold_model, pieces[i], side, readout_share.SENSOR_SEED_OFFSET + i)):
+                        fold_model, [pieces[i]], side,
+                        [readout_share.SENSOR_SEED_OFFSET + i])[0]):
                     kept.append(part)
     for side, parts in rows.items():
         expected = readout_share.best_share(*(np.concatenate(p) for p in parts))
@@ -105,6 +108,36 @@ def test_training_learns_a_share_per_hand_that_the_model_file_keeps(takes, tmp_p
                                    params={'max_clusters': 4, 'readout_share_folds': 0})
     assert without.hands['right'].readout_share_ is None
     assert 'readout_share' not in without.hands['right'].to_arrays()
+
+
+def test_held_out_takes_streamed_in_lockstep_give_each_takes_own_streams(takes):
+    # Takes of different lengths (the shorter ones leave the lockstep early), with the sensor's
+    # dropped frames (held outputs): each take's streams are those it gives alone.
+    model = training.train_takes(takes[:2], hands='right',
+                                 params={'max_clusters': 4, 'readout_share_folds': 0})
+    short = dataclasses.replace(takes[1], skeleton=takes[1].skeleton.subset(slice(0, 200)),
+                                fingers={s: a[:200] for s, a in takes[1].fingers.items()},
+                                labels=list(takes[1].labels[:200]))
+    held = [takes[2], short, takes[0]]
+    together = readout_share.held_out_streams(model, held, 'right', [5, 6, 7])
+    spec = HandFeatureSpec.from_dict(model.feature_spec)
+    hhmm = model.hands['right']
+    held_frames = 0
+    for take, seed, streams in zip(held, [5, 6, 7], together):
+        # Frame by frame, as the estimator and the blend run alone.
+        sensor = SimulatedSensor(SensorNoise(), seed).apply(take.skeleton)
+        estimator = model.estimator('right', **dict(READOUT, readout_blend=0.0))
+        blend = RidgeBlend(hhmm.readout_gain_, hhmm.readout_offset_, 1.0, RIDGE_FOLLOW_TIME)
+        outputs, ridges = [], []
+        for h in hand_features(sensor, 'right', spec):
+            out = estimator.filter(h)
+            outputs.append(out.fingers)
+            ridges.append(blend.mix(h, out.fingers) if out.valid else blend.hold(out.fingers))
+            held_frames += not out.valid
+        delivered = np.searchsorted(take.skeleton.times, sensor.times)
+        for mine, theirs in zip(streams, (outputs, ridges, take.fingers['right'][delivered])):
+            np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-12)
+    assert len(together[1][0]) < len(together[0][0]) and held_frames > 0
 
 
 def test_the_learned_blend_reads_out_the_models_share_exactly(takes):

@@ -33,7 +33,7 @@ import json
 from finger_synth.evaluation import baselines
 from finger_synth.evaluation import scoring
 from finger_synth.learn.feature_streams import HandFeatureStream
-from finger_synth.learn.features import hand_features
+from finger_synth.learn.features import hand_features_of
 from finger_synth.learn.readout_defaults import READOUT
 from finger_synth.learn.training import fitted_spec
 from finger_synth.learn.training import train_takes
@@ -203,7 +203,7 @@ class NearestNeighbourMethod:
         self.spec, _ = fitted_spec(takes, TrainingParams())
         self.models = {}
         for side in hand_sides(hands):
-            hand = np.concatenate([hand_features(t.skeleton, side, self.spec) for t in takes])
+            hand = np.concatenate(hand_features_of([t.skeleton for t in takes], side, self.spec))
             fingers = np.concatenate([t.fingers[side] for t in takes])
             labels = np.concatenate([np.asarray(t.labels, dtype=object) for t in takes])
             self.models[side] = baselines.NearestNeighbourBaseline(self.n_neighbors).fit(

@@ -20,9 +20,9 @@ The body size (the running mean arm length that scales the joints to arm lengths
 exponentially smoothed joints, velocities and wrist speed, restarted after a gap: one
 :class:`FeatureHistory` per hand, stepped by the batch ``hand_features`` and the streaming
 ``HandFeatureStream`` alike, so both give the same numbers. :func:`step_histories` steps the
-histories of many hands at once (the node's bodies): its steady branch is the step's
-arithmetic elementwise over rows, and any row in a restart branch sends all rows through
-their own step, so the numbers stay the same to the bit (a test holds both to that).
+histories of many hands or takes at once (the node's bodies, training's takes): its steady
+branch is the step's arithmetic elementwise over rows, and a row in a restart branch goes
+through its own step, so the numbers stay the same to the bit (a test holds both to that).
 """
 
 import numpy as np
@@ -156,12 +156,27 @@ def step_histories(histories, times, joints, directions, arm_length, rest, spec)
     previous_time = np.array([np.nan if h.time is None or h.speed is None else h.time
                               for h in histories])
     dt = times - previous_time
-    # Up to two rows (one body) one by one are as fast. A row that restarts, or whose speed
-    # restarted last frame, takes the scalar step's branches: then all rows go one by one
-    # (a body's first frames, a gap).
-    if len(histories) <= _ONE_BY_ONE or not np.all((dt > 0) & (dt <= spec.max_gap)):
+    steady = (dt > 0) & (dt <= spec.max_gap)
+    if len(histories) <= _ONE_BY_ONE or not steady.any():
         return np.array([h.step(float(t), j, d, float(a), r, spec) for h, t, j, d, a, r
                          in zip(histories, times, joints, directions, arm_length, rest)])
+    if not steady.all():
+        # A row that restarts, or whose speed restarted last frame, takes the scalar step's
+        # branches (a history's first frames, a gap); the others go on as one step.
+        rows = np.empty((len(histories), spec.n_features))
+        for k in np.flatnonzero(~steady):
+            rows[k] = histories[k].step(float(times[k]), joints[k], directions[k],
+                                        float(arm_length[k]), rest[k], spec)
+        going = np.flatnonzero(steady)
+        rows[going] = _steady_steps([histories[k] for k in going], times[going], dt[going],
+                                    joints[going], directions[going], arm_length[going],
+                                    rest[going], spec)
+        return rows
+    return _steady_steps(histories, times, dt, joints, directions, arm_length, rest, spec)
+
+
+def _steady_steps(histories, times, dt, joints, directions, arm_length, rest, spec):
+    """:func:`step_histories` of rows all in the step's steady branch (``dt`` (N,) s)."""
     # Every row is in its steady branch: the scalar step's operations, elementwise, in order.
     length_sum = np.array([h.length_sum for h in histories]) + arm_length
     length_count = np.array([h.length_count for h in histories]) + 1

@@ -82,7 +82,7 @@ velocities, ``wrist_position``, ``distance`` and ``delta_d`` (and the speed behi
 
 import dataclasses
 
-from finger_synth.learn.feature_history import FeatureHistory
+from finger_synth.learn.feature_history import FeatureHistory, step_histories
 from finger_synth.motion.sides import check_side, SIDES
 from finger_synth.sensor import kinect
 import numpy as np
@@ -374,24 +374,73 @@ def hand_features(skeleton, side, spec=None):
         Weighted features; NaN rows where a needed joint is missing.
 
     """
+    return hand_features_of([skeleton], side, spec)[0]
+
+
+def hand_features_of(skeletons, side, spec=None):
+    """
+    :func:`hand_features` of several skeletons, their histories stepped side by side.
+
+    The k-th valid frame of every skeleton goes through one
+    :func:`~finger_synth.learn.feature_history.step_histories` (each skeleton keeps its own
+    history): the rows are exactly those of :func:`hand_features` one skeleton at a time, at
+    a fraction of the cost for many takes.
+
+    Parameters
+    ----------
+    skeletons : sequence of SensorSkeleton
+        As :func:`hand_features` takes one.
+    side : str
+        ``'left'`` or ``'right'``.
+    spec : HandFeatureSpec, optional
+        Defaults to ``HandFeatureSpec()``.
+
+    Returns
+    -------
+    list of np.ndarray, shape (T_k, spec.n_features), one per skeleton.
+
+    """
     check_side(side)
     spec = HandFeatureSpec() if spec is None else spec
-    positions = np.asarray(skeleton.positions, float)
-    tracking = np.asarray(skeleton.tracking)
-    times = np.asarray(skeleton.times, float)
-    if positions.ndim != 3 or positions.shape[1:] != (len(kinect.JOINTS), 3):
-        raise ValueError(f'skeleton.positions: expected shape (T, 25, 3), got '
-                         f'{positions.shape}')
-    if tracking.shape != positions.shape[:2] or times.shape != positions.shape[:1]:
-        raise ValueError(f'skeleton: tracking {tracking.shape} and times {times.shape} do not '
-                         f'match positions {positions.shape}')
-    geometry = arm_geometry(positions, tracking, side, spec)
+    times, geometries = [], []
+    for skeleton in skeletons:
+        positions = np.asarray(skeleton.positions, float)
+        tracking = np.asarray(skeleton.tracking)
+        times.append(np.asarray(skeleton.times, float))
+        if positions.ndim != 3 or positions.shape[1:] != (len(kinect.JOINTS), 3):
+            raise ValueError(f'skeleton.positions: expected shape (T, 25, 3), got '
+                             f'{positions.shape}')
+        if tracking.shape != positions.shape[:2] or times[-1].shape != positions.shape[:1]:
+            raise ValueError(f'skeleton: tracking {tracking.shape} and times '
+                             f'{times[-1].shape} do not match positions {positions.shape}')
+        geometries.append(arm_geometry(positions, tracking, side, spec))
     rest = np.asarray(spec.rest_wrist[side], float)
-    weights = spec.weight_vector()
-    out = np.full((len(times), spec.n_features), np.nan)
-    history = FeatureHistory()
-    for t in np.flatnonzero(geometry['valid']):
-        row = history.step(float(times[t]), geometry['joints'][t], geometry['directions'][t],
-                           geometry['arm_length'][t], rest, spec)
-        out[t] = row * weights
-    return out
+    valid = [np.flatnonzero(g['valid']) for g in geometries]
+    # The valid frames of all skeletons in one flat table, longest skeleton first: frame k of
+    # the skeletons still going is row k of each one's block, and those skeletons a prefix.
+    order = sorted(range(len(skeletons)), key=lambda i: -valid[i].size)
+    sizes = np.array([valid[i].size for i in order], dtype=int)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+    flat = {name: np.concatenate([geometries[i][name][valid[i]] for i in order])
+            for name in ('joints', 'directions', 'arm_length')} if order else {}
+    flat_times = np.concatenate([times[i][valid[i]] for i in order]) if order else None
+    histories = [FeatureHistory() for _ in order]
+    rows = np.empty((int(sizes.sum()), spec.n_features))
+    rests = np.broadcast_to(rest, (len(order), 3))
+    for k in range(int(sizes[0]) if order else 0):
+        n_going = int(np.count_nonzero(sizes > k))
+        if n_going == 1:
+            row = int(starts[0]) + k
+            rows[row] = histories[0].step(float(flat_times[row]), flat['joints'][row],
+                                          flat['directions'][row], flat['arm_length'][row],
+                                          rest, spec)
+            continue
+        index = starts[:n_going] + k
+        rows[index] = step_histories(histories[:n_going], flat_times[index],
+                                     flat['joints'][index], flat['directions'][index],
+                                     flat['arm_length'][index], rests[:n_going], spec)
+    rows *= spec.weight_vector()
+    outs = [np.full((len(t), spec.n_features), np.nan) for t in times]
+    for position, i in enumerate(order):
+        outs[i][valid[i]] = rows[starts[position]:starts[position] + sizes[position]]
+    return outs

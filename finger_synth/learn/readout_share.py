@@ -38,9 +38,10 @@ that training at scale pays a bounded extra cost.
 import concurrent.futures
 import multiprocessing
 
-from finger_synth.learn.features import hand_features, HandFeatureSpec
+from finger_synth.learn.estimator_batch import filter_hands
+from finger_synth.learn.features import hand_features_of, HandFeatureSpec
 from finger_synth.learn.readout_defaults import READOUT
-from finger_synth.learn.ridge_readout import RIDGE_FOLLOW_TIME, RidgeBlend
+from finger_synth.learn.ridge_readout import mix_many, RIDGE_FOLLOW_TIME, RidgeBlend
 from finger_synth.learn.take_folds import cut_take, k_folds, take_blocks
 from finger_synth.learn.takes import report_progress
 from finger_synth.sensor.simulator import SensorNoise, SimulatedSensor
@@ -95,45 +96,65 @@ def share_folds(takes, folds, seed=0, max_frames=None):
     return pieces, blocks
 
 
-def held_out_streams(model, take, side, sensor_seed, noise=None):
+def held_out_streams(model, takes, side, sensor_seeds, noise=None):
     """
-    Stream a held-out take through the simulated sensor, the estimator and the ridge follower.
+    Stream held-out takes through the simulated sensor, the estimator and the ridge follower.
+
+    The takes run in lockstep, frame t of every take still going through one
+    :func:`~finger_synth.learn.estimator_batch.filter_hands` step (each take's own estimator,
+    within 1e-12 of its own ``filter``), and the ridge followers through one
+    :func:`~finger_synth.learn.ridge_readout.mix_many`.
 
     Parameters
     ----------
     model : finger_synth.learn.model.FingerModel
-        An inner model, trained without ``take``, with a ridge read-out.
-    take : finger_synth.learn.takes.Take
-        The held-out take.
+        An inner model, trained without ``takes``, with a ridge read-out.
+    takes : list[finger_synth.learn.takes.Take]
+        The held-out takes.
     side : str
         ``'left'`` or ``'right'``.
-    sensor_seed : int
-        Seed of the take's recording.
+    sensor_seeds : list[int]
+        Seed of each take's recording.
     noise : SensorNoise or None
         The sensor's degradations (default ``SensorNoise()``).
 
     Returns
     -------
-    (hhmm, ridge, truth) : each (T', F) radians on the delivered frames: the estimator's output
-        with share 0, the ridge read-out through its follower (holding where the estimator
-        holds), and the captured fingers.
+    list of (hhmm, ridge, truth), one per take: each (T', F) radians on the delivered frames:
+        the estimator's output with share 0, the ridge read-out through its follower (holding
+        where the estimator holds), and the captured fingers.
 
     """
-    sensor = SimulatedSensor(SensorNoise() if noise is None else noise,
-                             sensor_seed).apply(take.skeleton)
-    delivered = np.searchsorted(np.asarray(take.skeleton.times), sensor.times)
+    spec = HandFeatureSpec.from_dict(model.feature_spec)
+    hhmm = model.hands[side]
+    sensors = [SimulatedSensor(SensorNoise() if noise is None else noise,
+                               sensor_seed).apply(take.skeleton)
+               for take, sensor_seed in zip(takes, sensor_seeds)]
+    truths = [take.fingers[side][np.searchsorted(np.asarray(take.skeleton.times), sensor.times)]
+              for take, sensor in zip(takes, sensors)]
     # The batch features are the streamed ones exactly (test_learn_features), at a tenth of
     # the cost.
-    features = hand_features(sensor, side, HandFeatureSpec.from_dict(model.feature_spec))
-    estimator = model.estimator(side, **dict(READOUT, readout_blend=0.0))
-    hhmm = model.hands[side]
-    ridge = RidgeBlend(hhmm.readout_gain_, hhmm.readout_offset_, 1.0, RIDGE_FOLLOW_TIME)
-    outputs, ridges = [], []
-    for h in features:
-        out = estimator.filter(h)
-        outputs.append(out.fingers)
-        ridges.append(ridge.mix(h, out.fingers) if out.valid else ridge.hold(out.fingers))
-    return np.array(outputs), np.array(ridges), take.fingers[side][delivered]
+    features = hand_features_of(sensors, side, spec)
+    estimators = [model.estimator(side, **dict(READOUT, readout_blend=0.0)) for _ in takes]
+    ridges = [RidgeBlend(hhmm.readout_gain_, hhmm.readout_offset_, 1.0, RIDGE_FOLLOW_TIME)
+              for _ in takes]
+    outputs = [np.empty_like(t) for t in truths]
+    followed = [np.empty_like(t) for t in truths]
+    for t in range(max((len(f) for f in features), default=0)):
+        going = [k for k, f in enumerate(features) if t < len(f)]
+        rows = np.array([features[k][t] for k in going])
+        stepped = filter_hands([estimators[k] for k in going], rows)
+        valid = [i for i, out in enumerate(stepped) if out.valid]
+        fingers = np.array([out.fingers for out in stepped])
+        if valid:
+            mixed = mix_many([ridges[going[i]] for i in valid], rows[valid], fingers[valid])
+            for i, row in zip(valid, mixed):
+                followed[going[i]][t] = row
+        for i, (k, out) in enumerate(zip(going, stepped)):
+            outputs[k][t] = fingers[i]
+            if not out.valid:
+                followed[k][t] = ridges[k].hold(fingers[i])
+    return list(zip(outputs, followed, truths))
 
 
 def best_share(hhmm, ridge, truth):
@@ -183,8 +204,8 @@ def fold_streams(train, train_takes, held_takes, held_index, sides, seed=0):
 
     """
     model = train(train_takes)
-    return {side: [held_out_streams(model, take, side, seed + SENSOR_SEED_OFFSET + i)
-                   for take, i in zip(held_takes, held_index)] for side in sides}
+    seeds = [seed + SENSOR_SEED_OFFSET + i for i in held_index]
+    return {side: held_out_streams(model, held_takes, side, seeds) for side in sides}
 
 
 def fit_readout_share(takes, sides, train, folds=3, seed=0, max_frames=None, progress=False,

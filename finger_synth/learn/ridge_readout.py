@@ -35,7 +35,7 @@ offset are stored with the hand's model (``readout_gain``, ``readout_offset``), 
 (``FingerEstimator(readout_blend=...)``).
 """
 
-from finger_synth.learn.features import hand_features
+from finger_synth.learn.features import hand_features_of
 from finger_synth.learn.readout import CriticalFollower, follow_many
 from finger_synth.sensor.simulator import SensorNoise, SimulatedSensor
 import numpy as np
@@ -81,17 +81,18 @@ def sensor_rows(takes, sides, spec, seed=0, noise=None):
 
     """
     noise = SensorNoise() if noise is None else noise
-    rows = {side: ([], []) for side in sides}
-    for index, take in enumerate(takes):
-        sensor = SimulatedSensor(noise, seed + index).apply(take.skeleton)
-        delivered = np.searchsorted(np.asarray(take.skeleton.times), sensor.times)
-        for side, (features, fingers) in rows.items():
-            hand = hand_features(sensor, side, spec)
+    sensors = [SimulatedSensor(noise, seed + index).apply(take.skeleton)
+               for index, take in enumerate(takes)]
+    rows = {}
+    for side in sides:
+        features, fingers = [], []
+        for take, sensor, hand in zip(takes, sensors, hand_features_of(sensors, side, spec)):
+            delivered = np.searchsorted(np.asarray(take.skeleton.times), sensor.times)
             finite = np.all(np.isfinite(hand), axis=1)
             features.append(hand[finite])
             fingers.append(take.fingers[side][delivered][finite])
-    return {side: (np.concatenate(features), np.concatenate(fingers))
-            for side, (features, fingers) in rows.items()}
+        rows[side] = (np.concatenate(features), np.concatenate(fingers))
+    return rows
 
 
 def fit_ridge(features, fingers, ridge):
