@@ -40,7 +40,7 @@ import multiprocessing
 import time
 
 from finger_synth.learn import clustering
-from finger_synth.learn.features import hand_features
+from finger_synth.learn.features import hand_features, hand_features_of
 from finger_synth.learn.hhmm import HierarchicalHMM
 from finger_synth.learn.model import FingerModel
 from finger_synth.learn.readout_share import fit_readout_share
@@ -140,10 +140,15 @@ def train_hand(takes, side, spec, params, signals, progress=False, executor=None
     """
     records = []
     dropped = 0
-    features = [submit(executor, hand_features, take.skeleton, side, spec) for take in takes]
+    if executor is None:
+        # In this thread all takes go side by side (the same rows as one at a time).
+        features = hand_features_of([take.skeleton for take in takes], side, spec)
+    else:
+        features = [job.result() for job in [executor.submit(hand_features, take.skeleton,
+                                                             side, spec) for take in takes]]
     for index, (take, signal) in enumerate(zip(takes, signals)):
         wrist = signal.wrist
-        hands = features[index].result()
+        hands = features[index]
         fingers = take.fingers[side]
         for seg in params.segment(signal):
             hand = hands[seg.start:seg.end]
