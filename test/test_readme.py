@@ -49,7 +49,9 @@ REDUCED = [
                                                '--reference-frames 5'),
     (r'bench --train --report', 'bench --train --train-takes 1 --data out/corpus --workers 1 '
                                 '--report'),
-    (r'--seconds 15', '--seconds 2'),
+    (r'--bodies 1 6 12 --burners 0 2 --seconds 15', '--bodies 1 2 --burners 0 2 --seconds 1.5 '
+                                                    '--warmup 0.5 --in-process-frames 20 '
+                                                    '--paced-frames 10'),
     (r'--duration 10', '--duration 6'),
     (r'replay out/rep01_bag --rate 1.0', 'replay out/rep01_bag --rate 8.0'),
 ]
