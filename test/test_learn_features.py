@@ -104,6 +104,26 @@ def test_stream_gives_the_batch_numbers_exactly(side):
     np.testing.assert_array_equal(again, batch)
 
 
+@pytest.mark.parametrize('side', ['left', 'right'])
+def test_features_of_many_skeletons_are_each_ones_streamed_rows_exactly(side):
+    # Damaged skeletons (gaps, untracked and NaN joints) of different lengths, one that never
+    # has the hand, stepped side by side: each one's rows are its own stream's, to the bit.
+    spec = HandFeatureSpec(groups=features.PAPER_GROUPS + ('thumb', 'wrist_angles'),
+                           weights={'delta_v': 0.1})
+    skeletons = [_damage(make_body(n, seed=20 + n), seed=n) for n in (150, 90, 150, 70)]
+    blind = make_body(40, seed=3)
+    blind.tracking[:, J['WristLeft']] = kinect.TrackingState.NOT_TRACKED
+    blind.tracking[:, J['WristRight']] = kinect.TrackingState.NOT_TRACKED
+    skeletons.append(blind)
+    together = features.hand_features_of(skeletons, side, spec)
+    for skeleton, rows in zip(skeletons, together):
+        stream = HandFeatureStream(side, spec)
+        online = np.array([stream.update(skeleton.frame(i)) for i in range(len(skeleton))])
+        np.testing.assert_array_equal(rows, online)
+    assert np.isnan(together[-1]).all() and np.isfinite(together[0]).all(axis=1).sum() > 100
+    assert features.hand_features_of([], side, spec) == []
+
+
 @pytest.mark.parametrize('mirror_left', [True, False])
 def test_body_stream_rows_are_each_hands_batch_numbers_exactly(mirror_left):
     # Damaged frames make one hand's row NaN while the other's goes on, and gaps restart the
