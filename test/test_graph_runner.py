@@ -194,6 +194,6 @@ def test_a_wrong_typed_parameter_stops_the_graph_without_a_traceback(model_file)
                            config_dir=str(REPO / 'config'))
     assert run_graph(graph_children(options), duration=60.0, stream=stream) == 1
     text = stream.getvalue()
-    assert 'synthesis exited early with code 1' in text
-    assert "parameter max_bodies: expected int like 6, got 'six'" in text
+    assert 'synthesis exited early with code 1' in text, text
+    assert "parameter max_bodies: expected int like 6, got 'six'" in text, text
     assert 'Traceback' not in text and 'KeyboardInterrupt' not in text, text
