@@ -107,23 +107,7 @@ class FeatureHistory:
         self.joints = joints
         self.distance = distance
         self.speed = speed
-        parts = {
-            'upper_arm': directions[0],
-            'forearm': directions[1],
-            'hand': directions[2],
-            'thumb': directions[-1],
-            'shoulder_velocity': velocity[0],
-            'elbow_velocity': velocity[1],
-            'wrist_velocity': velocity[2],
-            'delta_d': [delta_d],
-            'delta_v': [delta_v],
-            'wrist_position': wrist,
-            'distance': [distance],
-        }
-        if 'wrist_angles' in spec.groups:
-            parts['wrist_angles'] = _in_hand_frame(directions[2], directions[-1],
-                                                   directions[1])
-        return np.concatenate([np.asarray(parts[g], float) for g in spec.groups])
+        return _feature_rows(directions, velocity, delta_d, delta_v, wrist, distance, spec)
 
 
 def step_histories(histories, times, joints, directions, arm_length, rest, spec):
@@ -176,8 +160,11 @@ def step_histories(histories, times, joints, directions, arm_length, rest, spec)
 
 
 def _steady_steps(histories, times, dt, joints, directions, arm_length, rest, spec):
-    """:func:`step_histories` of rows all in the step's steady branch (``dt`` (N,) s)."""
-    # Every row is in its steady branch: the scalar step's operations, elementwise, in order.
+    """
+    :func:`step_histories` of rows all in the step's steady branch (``dt`` (N,) s).
+
+    The scalar step's operations of that branch, elementwise over the rows, in its order.
+    """
     length_sum = np.array([h.length_sum for h in histories]) + arm_length
     length_count = np.array([h.length_count for h in histories]) + 1
     joints = joints / (length_sum / length_count)[:, None, None]
@@ -203,20 +190,34 @@ def _steady_steps(histories, times, dt, joints, directions, arm_length, rest, sp
         history.joints = joints[k]
         history.distance = float(distance[k])
         history.speed = float(speed[k])
+    return _feature_rows(directions, velocity, delta_d, delta_v, wrist, distance, spec)
+
+
+def _feature_rows(directions, velocity, delta_d, delta_v, wrist, distance, spec):
+    """
+    Concatenate a step's parts in ``spec.groups`` order: one row, or N rows (leading axis).
+
+    ``directions`` (..., 3 or 4, 3), ``velocity`` (..., 3, 3), ``wrist`` (..., 3); ``delta_d``,
+    ``delta_v`` and ``distance`` scalars or (N,).
+    """
+    def column(value):
+        return np.asarray(value, float)[..., None]
+
     parts = {
-        'upper_arm': directions[:, 0],
-        'forearm': directions[:, 1],
-        'hand': directions[:, 2],
-        'thumb': directions[:, -1],
-        'shoulder_velocity': velocity[:, 0],
-        'elbow_velocity': velocity[:, 1],
-        'wrist_velocity': velocity[:, 2],
-        'delta_d': delta_d[:, None],
-        'delta_v': delta_v[:, None],
+        'upper_arm': directions[..., 0, :],
+        'forearm': directions[..., 1, :],
+        'hand': directions[..., 2, :],
+        'thumb': directions[..., -1, :],
+        'shoulder_velocity': velocity[..., 0, :],
+        'elbow_velocity': velocity[..., 1, :],
+        'wrist_velocity': velocity[..., 2, :],
+        'delta_d': column(delta_d),
+        'delta_v': column(delta_v),
         'wrist_position': wrist,
-        'distance': distance[:, None],
+        'distance': column(distance),
     }
     if 'wrist_angles' in spec.groups:
-        parts['wrist_angles'] = np.array([_in_hand_frame(d[2], d[-1], d[1])
-                                          for d in directions])
-    return np.concatenate([parts[g] for g in spec.groups], axis=1)
+        parts['wrist_angles'] = (
+            _in_hand_frame(directions[2], directions[-1], directions[1]) if directions.ndim == 2
+            else np.array([_in_hand_frame(d[2], d[-1], d[1]) for d in directions]))
+    return np.concatenate([np.asarray(parts[g], float) for g in spec.groups], axis=-1)
