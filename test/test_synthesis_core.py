@@ -415,6 +415,37 @@ def test_lost_body_eases_then_is_dropped_and_comes_back_fresh(model):
     np.testing.assert_array_equal(np.array([r.positions for r in results]), expected)
 
 
+def test_next_tick_is_when_tick_has_work_and_not_before(model):
+    frames = waving_frames(10, seed=14)
+    config = SynthesisConfig(lost_timeout=0.2, drop_timeout=0.5, incomplete_wait=0.05)
+    synth = FingerSynthesizer(model, config)
+    period = int(1e9 / RATE)
+    assert synth.next_tick_ns(0, period) is None  # no body, nothing waiting
+    run(synth, frames[:-1])
+    last = stamp_of(frames[-2])
+    assert synth.next_tick_ns(last, period) == last + 200_000_000
+    # A frame that misses a joint waits incomplete_wait, from its arrival, for the joint.
+    arrival = stamp_of(frames[-1])
+    assert not synth.process(message(frames[-1], drop={'wrist_right'}), arrival).results
+    assert synth.next_tick_ns(arrival, period) == arrival + 50_000_000
+    step = synth.tick(arrival + 50_000_000 - 1)
+    assert not step.results and not step.notices
+    assert [r.stamp_ns for r in synth.tick(arrival + 50_000_000).results] == [arrival]
+    lost_at = arrival + 200_000_000
+    assert synth.next_tick_ns(arrival + 60_000_000, period) == lost_at
+    step = synth.tick(lost_at - 1)
+    assert not step.results and not step.notices
+    step = synth.tick(lost_at)
+    assert [n.kind for n in step.notices] == [NoticeKind.LOST] and step.results[0].lost
+    # Lost: a fallback frame every period, then the drop exactly at drop_timeout.
+    assert synth.next_tick_ns(lost_at, period) == lost_at + period
+    drop_at = arrival + 500_000_000
+    assert synth.next_tick_ns(drop_at - period // 2, period) == drop_at
+    assert [n.kind for n in synth.tick(drop_at - 1).notices] == []
+    assert [n.kind for n in synth.tick(drop_at).notices] == [NoticeKind.DROPPED]
+    assert synth.next_tick_ns(drop_at, period) is None
+
+
 def synth_hand_relaxed(model, side):
     hhmm = model.hands[side]
     return hhmm.means_[:, -20:].mean(axis=0)

@@ -25,14 +25,16 @@ most ``status_rate`` times a second per body and on every mode change
 
 All the logic is in :mod:`finger_synth.synthesis` (no ROS there; parameters, model loading and
 the hands fallback in :mod:`finger_synth.synthesis.parameters`); this node converts messages,
-keeps the timer for bodies that went quiet, logs (throttled) and publishes. What cannot start
-(a model file, a parameter) ends it at start-up with exit code 1.
+sets a timer to when quiet bodies are due (:mod:`~finger_synth.nodes.due_timer`), logs
+(throttled) and publishes. What cannot start (a model file, a parameter) ends it at start-up
+with exit code 1.
 """
 
 import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from finger_synth.nodes.due_timer import DueTimer
 from finger_synth.nodes.finger_messages import BodyOutputs, status_message
 from finger_synth.nodes.parameters import declare_parameters, resolve_package_uri
 from finger_synth.nodes.runtime import fastest_executor, run_node, spin_until, StartupError
@@ -83,7 +85,9 @@ class FingerSynthNode(Node):
             raise StartupError(f'bad parameter: {error}') from None
         # Raw: the bytes are read by tf_cdr, ten times faster than rclpy's deserialisation.
         self.create_subscription(TFMessage, '/tf', self._on_tf, TF_QOS, raw=True)
-        self.create_timer(1.0 / values['fallback_rate'], self._on_timer)
+        # Healthy bodies cost the timer no wake-ups: it fires when tick has work.
+        self._fallback_ns = int(round(1e9 / values['fallback_rate']))
+        self._timer = DueTimer(self, self._on_timer)
         self.published = 0
         shares = ', '.join(f'{side} {share:.2f} ({how})' for side, (share, how)
                            in self.synthesizer.readout_shares().items())
@@ -103,31 +107,35 @@ class FingerSynthNode(Node):
 
     # -- callbacks ------------------------------------------------------------------------
     def _on_tf(self, data: bytes):
+        self._run(lambda now_ns, deliver: self.synthesizer.process(read_tf(data), now_ns,
+                                                                   deliver),
+                  'TF message skipped', sooner_only=True)
+
+    def _on_timer(self):
+        self._run(self.synthesizer.tick, 'tick failed', sooner_only=False)
+
+    def _run(self, work, failure: str, sooner_only: bool):
+        """Run ``work(now_ns, deliver)``, publish what it delivers, then set the timer."""
         started, statuses = time.perf_counter(), DiagnosticArray()
+        now_ns = self.get_clock().now().nanoseconds
         try:
-            transforms = read_tf(data)
             # Absurd numbers (inf, 1e300) are input faults the core turns into invalid frames;
             # numpy's warnings about them would only flood the log.
             with np.errstate(all='ignore'):
-                step = self.synthesizer.process(
-                    transforms, self.get_clock().now().nanoseconds,
-                    deliver=lambda result: self._send(result, started, statuses))
-        except Exception as error:  # noqa: B902 - the node must outlive any bad message
-            self._warn('internal', f'TF message skipped: {type(error).__name__}: {error}')
-            return
-        self._finish(step, statuses)
+                step = work(now_ns, lambda result: self._send(result, started, statuses))
+        except Exception as error:  # noqa: B902 - the node must outlive any bad input or state
+            self._warn('internal', f'{failure}: {type(error).__name__}: {error}')
+        else:
+            self._finish(step, statuses)
+        self._schedule_tick(now_ns, sooner_only)
 
-    def _on_timer(self):
-        started, statuses = time.perf_counter(), DiagnosticArray()
+    def _schedule_tick(self, now_ns: int, sooner_only: bool):
+        due_ns = now_ns + self._fallback_ns  # if the synthesizer cannot say
         try:
-            with np.errstate(all='ignore'):
-                step = self.synthesizer.tick(
-                    self.get_clock().now().nanoseconds,
-                    deliver=lambda result: self._send(result, started, statuses))
+            due_ns = self.synthesizer.next_tick_ns(now_ns, self._fallback_ns)
         except Exception as error:  # noqa: B902 - the node must outlive any bad state
-            self._warn('internal', f'tick failed: {type(error).__name__}: {error}')
-            return
-        self._finish(step, statuses)
+            self._warn('internal', f'next tick unknown: {type(error).__name__}: {error}')
+        self._timer.schedule(now_ns, due_ns, sooner_only)
 
     # -- output ---------------------------------------------------------------------------
     def _send(self, result, started: float, statuses: DiagnosticArray):

@@ -324,6 +324,12 @@ class FrameAssembler:
         return [(body_id, last) for body_id, last in self._last_joint_ns.items()
                 if now_ns - last >= wait_ns]
 
+    def next_quiet_ns(self, wait_ns: int) -> int | None:
+        """Return when the first waiting frame will have been quiet for ``wait_ns``, or None."""
+        if not self._last_joint_ns:
+            return None
+        return min(self._last_joint_ns.values()) + wait_ns
+
     def flush(self, body_id: int) -> list[AssembledFrame]:
         """Emit the body's waiting incomplete frame, if any (call when the body goes quiet)."""
         self._completed.pop(body_id, None)

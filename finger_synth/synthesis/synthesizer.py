@@ -247,19 +247,45 @@ class FingerSynthesizer:
                 step.notices.append(Notice(NoticeKind.BAD_INPUT, body_id, now_ns, str(error)))
                 continue
             self._run(frames, since, step)
+        lost_ns, drop_ns = self._timeouts_ns()
         for body_id, body in list(self.bodies.items()):
-            quiet = (now_ns - body.last_receive_ns) * 1e-9
-            if quiet >= self.config.drop_timeout:
+            quiet_ns = now_ns - body.last_receive_ns
+            quiet = quiet_ns * 1e-9
+            if quiet_ns >= drop_ns:
                 del self.bodies[body_id]
                 step.notices.append(Notice(NoticeKind.DROPPED, body_id, now_ns,
                                            f'not seen for {quiet:.2f} s: estimators dropped'))
-            elif quiet >= self.config.lost_timeout:
+            elif quiet_ns >= lost_ns:
                 if not body.lost:
                     policy = self.config.shaper.fallback.value
                     step.notices.append(Notice(NoticeKind.LOST, body_id, now_ns,
                                                f'not seen for {quiet:.2f} s: fallback {policy}'))
                 step.add_result(body.fall_back(now_ns))
         return step
+
+    def next_tick_ns(self, now_ns: int, fallback_period_ns: int) -> int | None:
+        """
+        Return the node-clock ns from which :meth:`tick` has work, or None if it has none.
+
+        The work: a waiting incomplete frame to flush, a body to declare lost or to drop, and,
+        every ``fallback_period_ns`` from ``now_ns``, the fallback frame of a lost body. A node
+        that ticks only then, rather than at the fallback rate throughout, produces the same
+        frames (to its timer's accuracy) and saves the wake-ups of the healthy frames.
+        """
+        wait_ns = int(round(self.config.incomplete_wait * 1e9))
+        lost_ns, drop_ns = self._timeouts_ns()
+        due = [t for t in (self.assembler.next_quiet_ns(wait_ns),) if t is not None]
+        for body in self.bodies.values():
+            if body.lost:
+                due.append(min(now_ns + fallback_period_ns, body.last_receive_ns + drop_ns))
+            else:
+                due.append(body.last_receive_ns + lost_ns)
+        return min(due, default=None)
+
+    def _timeouts_ns(self) -> tuple[int, int]:
+        # Integers, so that tick and next_tick_ns agree to the nanosecond on when a body is due.
+        return (int(round(self.config.lost_timeout * 1e9)),
+                int(round(self.config.drop_timeout * 1e9)))
 
     def _run(self, frames: list, receive_ns: int, step: Step):
         """
