@@ -104,10 +104,14 @@ def _play_to_the_end(bag, context, *options):
     """Replay ``bag`` once while a listener records it; return the listener."""
     listener = _Listener(context)
     process = _replay(bag, *options)
-    listener.spin_until(lambda: process.poll() is not None, 30.0)
-    listener.spin_until(lambda: False, 0.3)
-    output = process.communicate()[0]
-    assert process.returncode == 0, output
+    # Under load the replay may take 20 s to see our subscriptions and 10 more to see its
+    # last samples acknowledged; a listener that stopped spinning first would see nothing.
+    listener.spin_until(lambda: process.poll() is not None, 90.0)
+    listener.spin_until(lambda: False, 0.5)
+    if process.poll() is None:
+        process.kill()
+    listener.output = process.communicate()[0]
+    assert process.returncode == 0, listener.output
     return listener
 
 
@@ -116,7 +120,7 @@ def test_replay_with_offset_and_rate_delivers_the_bag_tail_with_clock(bag, conte
     expected = [m for m in read_bag(bag, ['/tf'])
                 if m.log_time_ns >= START + 500_000_000]
     first = -(-500_000_000 // PERIOD)  # first frame at or after the offset
-    assert len(listener.tf) == len(expected) == N_FRAMES - first
+    assert len(listener.tf) == len(expected) == N_FRAMES - first, listener.output
     for got, want in zip(listener.tf, expected):
         want = want.decode().transforms[0]
         got = got.transforms[0]
@@ -175,7 +179,7 @@ def test_topics_the_bag_lacks_are_refused_naming_the_bag_topics(bag):
 
 def test_topics_without_tf_static_play_no_tf_static(bag, context):
     listener = _play_to_the_end(bag, context, '--rate', '2.0', '--topics', '/tf')
-    assert len(listener.tf) == N_FRAMES
+    assert len(listener.tf) == N_FRAMES, listener.output
     assert listener.static == [] and listener.joints == []
 
 
