@@ -28,12 +28,23 @@ MIN_PERIOD_NS = 1_000_000
 
 
 class DueTimer:
-    """A cancelled timer on ``node``'s clock that :meth:`schedule` sets to a node-clock time."""
+    """
+    A one-shot timer on ``node``'s clock: :meth:`schedule` sets it to a node-clock time.
+
+    It calls ``callback()`` once at that time, then waits for the next :meth:`schedule` (which
+    the callback may make).
+    """
 
     def __init__(self, node: Node, callback):
-        self._timer = node.create_timer(1.0, callback)
+        self._callback = callback
+        self._timer = node.create_timer(1.0, self._on_timer)
         self._timer.cancel()
         self.due_ns = None  # node-clock ns of the next call, None while cancelled
+
+    def _on_timer(self):
+        self._timer.cancel()
+        self.due_ns = None
+        self._callback()
 
     def schedule(self, now_ns: int, due_ns: int | None, sooner_only: bool = False):
         """
