@@ -15,6 +15,8 @@
 """
 ``--help`` of every node prints its usage and parameter table and exits 0 without starting.
 
+Command lines rcl cannot parse end every node with one FATAL line and exit code 1.
+
 Real processes, run in an empty folder: a node that started instead (the recorder writes
 joint_states.jsonl there, the synthesis node logs a model_path FATAL) fails the test, and the
 timeout catches one that would run forever.
@@ -26,7 +28,7 @@ import subprocess
 import sys
 
 from finger_synth.nodes import finger_synth_node, joint_state_recorder, kinect_bridge
-from finger_synth.nodes.runtime import help_requested
+from finger_synth.nodes.command_line import help_requested
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -57,3 +59,24 @@ def test_help_counts_only_before_ros_args():
     assert not help_requested(['node', '--ros-args', '-p', 'a:=1', '--help'])
     assert not help_requested(['node', '--ros-args', '-p', 'output:=-h'])
     assert not help_requested(['node'])
+
+
+@pytest.mark.parametrize('module', sorted(NODES) + ['replay'])
+@pytest.mark.parametrize('ros_args, complaint', [
+    (['-p', 'model_path=x.npz'], "Couldn't parse parameter override rule: '-p model_path=x.npz'"),
+    (['-p'], "Couldn't parse trailing -p flag"),
+    (['--params-file', 'no_such.yaml'], "Couldn't parse params file"),
+])
+def test_an_unparsable_command_line_is_one_fatal_line_not_a_traceback(
+        module, ros_args, complaint, tmp_path):
+    before = ['bag'] if module == 'replay' else []
+    result = subprocess.run(
+        [sys.executable, '-m', f'finger_synth.nodes.{module}', *before, '--ros-args',
+         *ros_args], cwd=tmp_path, env=dict(os.environ, PYTHONPATH=str(REPO)),
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1, result.stderr
+    assert 'Traceback' not in result.stderr
+    fatal = [line for line in result.stderr.splitlines() if line.startswith('[FATAL]')]
+    assert len(fatal) == 1, result.stderr
+    assert 'bad --ros-args' in fatal[0] and complaint in fatal[0], result.stderr
+    assert ' at /' not in fatal[0]  # rcl's C source locations are left out

@@ -81,12 +81,32 @@ def test_every_parameter_is_declared_read_only_with_a_description(context, model
         assert description and not isinstance(default, Parameter.Type), name
 
 
+def test_an_override_no_parameter_takes_is_warned_of_with_the_likely_name(context, model_file,
+                                                                          capfd):
+    node = FingerSynthNode(context=context, parameter_overrides=[
+        Parameter('model_path', value=str(model_file)), Parameter('max_bodys', value=2),
+        Parameter('zzz', value=1)])
+    try:
+        warned = [line for line in capfd.readouterr().err.splitlines() if '[WARN]' in line]
+        assert any("parameter 'max_bodys' is not one of this node's: ignored (did you mean "
+                   "'max_bodies'?)" in line for line in warned), warned
+        assert any("parameter 'zzz' is not one of this node's: ignored" in line
+                   and 'did you mean' not in line for line in warned), warned
+        assert not any('model_path' in line or 'use_sim_time' in line for line in warned)
+        assert node.synthesizer.config.max_bodies == 6
+    finally:
+        node.destroy_node()
+
+
 @pytest.mark.parametrize('overrides, message', [
     ([], 'model_path is empty'),
     ([Parameter('model_path', value='/nonexistent/model.npz')], 'nonexistent/model.npz'),
     ([Parameter('hands', value='three')], "hands must be 'left', 'right' or 'both'"),
-    ([Parameter('fallback', value='explode')], "'explode' is not a valid Fallback"),
-    ([Parameter('urdf_path', value='/nonexistent/hands.urdf')], 'hands.urdf: cannot read'),
+    ([Parameter('fallback', value='explode')],
+     "fallback must be one of ease, hold, zero, got 'explode'"),
+    ([Parameter('urdf_path', value='/nonexistent/hands.urdf')],
+     'urdf_path: /nonexistent/hands.urdf: cannot read'),
+    ([Parameter('body_ids', value=3)], r'body_ids: expected a list of integers .* got 3'),
     ([Parameter('drop_timeout', value=0.1)], 'drop_timeout'),
 ])
 def test_start_up_errors_say_what_is_wrong(context, model_file, overrides, message):

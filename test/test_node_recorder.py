@@ -68,3 +68,9 @@ def test_an_output_that_cannot_be_written_is_a_start_up_error(context, tmp_path)
     with pytest.raises(StartupError, match='output'):
         JointStateRecorder(context=context, parameter_overrides=[
             Parameter('output', value=str(tmp_path / 'file' / 'states.jsonl'))])
+
+
+def test_a_negative_max_messages_is_a_start_up_error(context):
+    with pytest.raises(StartupError, match='max_messages: expected 0 .* got -3'):
+        JointStateRecorder(context=context,
+                           parameter_overrides=[Parameter('max_messages', value=-3)])

@@ -55,6 +55,9 @@ class JointStateRecorder(Node):
         value = declare_parameters(self, PARAMETERS)
         self.topic = value['topic']
         self.max_messages = int(value['max_messages'])
+        if self.max_messages < 0:
+            raise StartupError(f'parameter max_messages: expected 0 (no limit) or more, got '
+                               f'{self.max_messages}')
         try:
             self.log = JointStateLog(value['output'])
         except OSError as error:

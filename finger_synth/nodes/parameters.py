@@ -21,6 +21,7 @@ into declared parameters and returns their values, each checked against its defa
 :func:`resolve_package_uri` turns a ``package://`` parameter value into a path.
 """
 
+import difflib
 from pathlib import Path
 
 from finger_synth.nodes.runtime import StartupError
@@ -51,6 +52,24 @@ def _typed(name: str, default, value):
                                f'{value!r}')
         return [convert(default[0], v) for v in value] if default else list(value)
     return convert(default, value)
+
+
+def _override(node, name: str):
+    # rclpy keeps a node's command-line and parameter-file overrides in this dict (Humble on).
+    parameter = getattr(node, '_parameter_overrides', {}).get(name)
+    return None if parameter is None else parameter.value
+
+
+def _warn_unknown(node, table: dict) -> None:
+    """Warn of overrides no parameter of ``table`` (nor rclpy's own) takes: a typo, likely."""
+    for name in sorted(getattr(node, '_parameter_overrides', {})):
+        # rclpy's own (use_sim_time) are declared by now; qos_overrides.* only where used.
+        if node.has_parameter(name) or name.startswith('qos_overrides.'):
+            continue
+        close = difflib.get_close_matches(name, table, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ''
+        node.get_logger().warning(f"parameter '{name}' is not one of this node's: "
+                                  f'ignored{hint}')
 
 
 def declare_parameters(node, table: dict, read_only: bool = True) -> dict:
@@ -88,7 +107,12 @@ def declare_parameters(node, table: dict, read_only: bool = True) -> dict:
                 ParameterDescriptor(description=description, read_only=read_only,
                                     dynamic_typing=not typed_empty))
         except ParameterException as error:
+            if typed_empty:
+                raise StartupError(f'parameter {name}: expected a list of integers such as '
+                                   f'[1, 2] ([] for none), got {_override(node, name)!r}'
+                                   ) from None
             raise StartupError(f'parameter {name}: {error}') from None
+    _warn_unknown(node, table)
     values = {}
     for name, (default, _) in table.items():
         # get_parameter raises on a typed parameter without a value; get_parameter_or does not.

@@ -33,9 +33,9 @@ import time
 
 from finger_synth.bags.playback import offered_qos, PlaybackPlan
 from finger_synth.bags.reader import bag_info, BagError, read_bag
+from finger_synth.nodes.command_line import own_arguments, parameter_table
 from finger_synth.nodes.parameters import declare_parameters
-from finger_synth.nodes.runtime import parameter_table, run_node, StartupError
-import rclpy
+from finger_synth.nodes.runtime import run_node, StartupError
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -185,7 +185,7 @@ def _parse_args(argv):
 def main(args=None):
     """Console entry ``replay``: parse arguments, play the bag, return an exit code."""
     argv = sys.argv if args is None else args
-    options = _parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    options = _parse_args(own_arguments(argv)[1:])
     overrides = [Parameter(name, value=getattr(options, name)) for name in PARAMETERS
                  if getattr(options, name) is not None]
 

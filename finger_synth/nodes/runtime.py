@@ -23,8 +23,9 @@ loop ends between two callbacks, so that no callback meets a shut-down context. 
 is destroyed (its ``destroy_node`` closes sources and flushes bags), rclpy shuts down and the
 exit status is 0. rclpy's own signal handlers are not installed: they shut the context down
 under a running callback (``publisher's context is invalid``). ``-h``/``--help`` before any
-``--ros-args`` prints the node's usage and parameter table (:func:`node_help`) and exits 0
-without initialising rclpy.
+``--ros-args`` prints the node's usage and parameter table
+(:func:`~finger_synth.nodes.command_line.node_help`) and exits 0 without initialising rclpy;
+``--ros-args`` that rcl cannot parse are one FATAL line and exit status 1.
 """
 
 import contextlib
@@ -33,6 +34,7 @@ import sys
 import threading
 from typing import Callable
 
+from finger_synth.nodes.command_line import help_requested, node_help, RCLError, ros_args_error
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -95,35 +97,6 @@ def fastest_executor(context):
         return EventsExecutor(context=context)
 
 
-def help_requested(args) -> bool:
-    """Return True when ``-h`` or ``--help`` comes before any ``--ros-args`` in ``args``."""
-    own = list(args[1:])
-    if '--ros-args' in own:
-        own = own[:own.index('--ros-args')]
-    return '-h' in own or '--help' in own
-
-
-def parameter_table(parameters: dict) -> str:
-    """
-    Return a node's ``{name: (default, description)}`` table as aligned text lines.
-
-    One line per parameter: its name, default (Python literal) and description.
-    """
-    width = max(len(name) for name in parameters)
-    shown = {name: repr(default) for name, (default, _) in parameters.items()}
-    # A long default (a package:// path) overruns its column rather than widening every line.
-    column = min(24, max(len(text) for text in shown.values()))
-    return '\n'.join(f'  {name:<{width}}  {shown[name]:<{column}}  {description}'
-                     for name, (_, description) in parameters.items())
-
-
-def node_help(name: str, parameters: dict) -> str:
-    """Return the ``--help`` text of node ``name`` (module ``finger_synth.nodes.<name>``)."""
-    return (f'{name}\n\nusage: python -m finger_synth.nodes.{name} '
-            f'--ros-args -p name:=value ...\n\nparameters (name, default, description):\n'
-            f'{parameter_table(parameters)}\n')
-
-
 def run_node(name: str, make_node: Callable[[], object], table: dict, args=None,
              run: Callable[[object, threading.Event], None] | None = None) -> int:
     """
@@ -163,7 +136,11 @@ def run_node(name: str, make_node: Callable[[], object], table: dict, args=None,
     previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
     node = None
     try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except RCLError as error:  # --ros-args that rcl cannot parse, a missing params file
+            rclpy.logging.get_logger(name).fatal(ros_args_error(error))
+            return 1
         try:
             node = make_node()
         except StartupError as error:

@@ -60,7 +60,11 @@ class ShaperConfig:
     hold_time: float = 0.2
 
     def __post_init__(self):
-        self.fallback = Fallback(self.fallback)
+        try:
+            self.fallback = Fallback(self.fallback)
+        except ValueError:
+            raise ValueError(f'fallback must be one of {", ".join(f.value for f in Fallback)}, '
+                             f'got {self.fallback!r}') from None
         for name in ('fallback_time_constant', 'smoothing_time_constant', 'hold_time'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):

@@ -153,8 +153,11 @@ def synthesizer_from_parameters(values: dict, urdf_path: str):
     except Exception as error:  # noqa: B902 - whatever the file holds, start-up says why
         raise SetupError(f'cannot load model_path {path!r}: {error}') from None
     try:
-        hands, note = model.resolve_hands(values['hands'])
         limits = read_joint_limits(urdf_path) if urdf_path else {}
+    except ValueError as error:
+        raise SetupError(f'bad parameter urdf_path: {error}') from None
+    try:
+        hands, note = model.resolve_hands(values['hands'])
         config = config_from_parameters(values, hands, limits)
     except ValueError as error:
         raise SetupError(f'bad parameter: {error}') from None
