@@ -90,6 +90,10 @@ class _Listener:
             self.order.append(name)
         return callback
 
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+
     def spin_until(self, done, timeout):
         deadline = time.monotonic() + timeout
         while not done() and time.monotonic() < deadline:
@@ -100,9 +104,22 @@ def _stamp(message):
     return message.sec * 10**9 + message.nanosec
 
 
-def _play_to_the_end(bag, context, *options):
-    """Replay ``bag`` once while a listener records it; return the listener."""
+@pytest.fixture
+def listener(context):
+    """
+    Yield a listener node, destroyed after the test.
+
+    A listener left alive keeps its subscriptions in the graph after its test: a later test's
+    replay counted them as its subscribers and played before it had discovered that test's
+    own listener, which then received nothing (seen in CI, 0 of 30 frames).
+    """
     listener = _Listener(context)
+    yield listener
+    listener.close()
+
+
+def _play_to_the_end(bag, listener, *options):
+    """Replay ``bag`` once while ``listener`` records it; return the listener."""
     process = _replay(bag, *options)
     # Under load the replay may take 20 s to see our subscriptions and 10 more to see its
     # last samples acknowledged; a listener that stopped spinning first would see nothing.
@@ -115,8 +132,8 @@ def _play_to_the_end(bag, context, *options):
     return listener
 
 
-def test_replay_with_offset_and_rate_delivers_the_bag_tail_with_clock(bag, context):
-    listener = _play_to_the_end(bag, context, '--rate', '2.0', '--start-offset', '0.5')
+def test_replay_with_offset_and_rate_delivers_the_bag_tail_with_clock(bag, listener):
+    _play_to_the_end(bag, listener, '--rate', '2.0', '--start-offset', '0.5')
     expected = [m for m in read_bag(bag, ['/tf'])
                 if m.log_time_ns >= START + 500_000_000]
     first = -(-500_000_000 // PERIOD)  # first frame at or after the offset
@@ -136,9 +153,8 @@ def test_replay_with_offset_and_rate_delivers_the_bag_tail_with_clock(bag, conte
     assert clock[0] >= START + 500_000_000 and clock[-1] >= START + 29 * PERIOD
 
 
-def test_late_joiner_gets_latched_tf_static_while_looping(bag, context):
+def test_late_joiner_gets_latched_tf_static_while_looping(bag, listener):
     from tf2_msgs.msg import TFMessage
-    listener = _Listener(context)
     process = _replay(bag, '--loop', '--rate', '4.0')
     try:
         # Two passes of the 1 s bag at rate 4 show the loop; then a late subscriber joins.
@@ -177,8 +193,8 @@ def test_topics_the_bag_lacks_are_refused_naming_the_bag_topics(bag):
     assert ('/finger_joint_states_ground_truth, /tf, /tf_static' in fatal[0]), fatal[0]
 
 
-def test_topics_without_tf_static_play_no_tf_static(bag, context):
-    listener = _play_to_the_end(bag, context, '--rate', '2.0', '--topics', '/tf')
+def test_topics_without_tf_static_play_no_tf_static(bag, listener):
+    _play_to_the_end(bag, listener, '--rate', '2.0', '--topics', '/tf')
     assert len(listener.tf) == N_FRAMES, listener.output
     assert listener.static == [] and listener.joints == []
 
