@@ -123,3 +123,10 @@ def test_bad_suite_options_exit_2(tmp_path, capsys):
     assert 'unknown x' in capsys.readouterr().err
     assert cli.main(['evaluate-suite', '--out', str(tmp_path), '--seeds', 'a']) == 2
     assert '--seeds' in capsys.readouterr().err
+
+
+def test_reduced_help_counts_the_takes_reduced_corpora_makes():
+    counts = {c.style: len(c.takes) for c in suite.reduced_corpora(('joerg', 'solo'), (0,))}
+    subparsers = next(a for a in cli.build_parser()._actions if a.dest == 'command')
+    text = ' '.join(subparsers.choices['evaluate-suite'].format_help().split())
+    assert f"{counts['joerg']} joerg takes, {counts['solo']} solo takes" in text, text

@@ -46,8 +46,10 @@ def add_arguments(parser):
                              "corpus shares; 'inner' tunes per fold")
     parser.add_argument('--no-baselines', action='store_true',
                         help='skip mean pose, nearest neighbour and segment search')
+    # The counts are suite.reduced_corpora's (a test holds them equal); importing the suite
+    # here would load matplotlib for every command's --help.
     parser.add_argument('--reduced', action='store_true',
-                        help='tiny corpora (2 protocol takes, 6 solo takes, 30 fps): a quick '
+                        help='tiny corpora (2 joerg takes, 12 solo takes, 30 fps): a quick '
                              'check that everything runs, not figures')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
