@@ -99,6 +99,18 @@ def test_good_protocols_parse(protocol):
     assert args.protocol == protocol
 
 
+def test_kfold_with_more_folds_than_takes_is_refused_before_training(tmp_path, capsys):
+    from test_learn_training import write_corpus
+    data = write_corpus(tmp_path / 'data', n_takes=3, seed=0)
+    report_path = tmp_path / 'r.json'
+    code = cli.main(['evaluate', str(data), '--report', str(report_path), '--protocol',
+                     'kfold:9', '--quiet'])
+    assert code == 2
+    assert capsys.readouterr().err == \
+        f'evaluate: error: --protocol kfold:9 needs at least 9 takes, {data} has 3\n'
+    assert not report_path.exists()
+
+
 def _parsers():
     parser = cli.build_parser()
     subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -84,13 +84,17 @@ def protocol_option(text):
     return text
 
 
-def _folds(protocol_name, takes):
+def _folds(protocol_name, takes, data_dirs):
     """Return (takes, folds, sources): sources names each block's take for 'blocks:K'."""
     from finger_synth.learn import take_folds
     kind, k = parse_protocol(protocol_name)
     if kind == 'blocks':
         return take_folds.take_blocks(takes, k)
     if kind == 'kfold':
+        if k > len(takes):
+            # k_folds would quietly run fewer folds than REPORT.json's protocol says.
+            raise ValueError(f'--protocol {protocol_name} needs at least {k} takes, '
+                             f'{", ".join(map(str, data_dirs))} has {len(takes)}')
         return takes, take_folds.k_folds(len(takes), k), None
     return takes, take_folds.leave_one_out(len(takes)), None
 
@@ -110,7 +114,7 @@ def run(args):
     try:
         prepare_outputs(files=(args.report,), folders=(args.plots,))
         takes = load_takes(args.data_dirs, args.skeleton, progress=progress)
-        takes, folds, sources = _folds(args.protocol, takes)
+        takes, folds, sources = _folds(args.protocol, takes, args.data_dirs)
     except ValueError as error:
         return fail('evaluate', error)
     if len(takes) < 2 and sources is None:
