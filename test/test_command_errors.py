@@ -81,6 +81,14 @@ def test_demo_refuses_an_out_that_is_a_file(tmp_path, capsys):
     assert capsys.readouterr().err == f'demo: error: {blocker}: exists and is not a folder\n'
 
 
+def test_demo_refuses_an_unknown_hold_out_before_generating(tmp_path, capsys):
+    out = tmp_path / 'demo'
+    assert cli.main(['demo', '--hold-out', 'rep99', '--quick', '--out', str(out)]) == 2
+    assert capsys.readouterr().err == \
+        "demo: error: --hold-out: no take 'rep99' (takes: rep01, rep02, rep03)\n"
+    assert not out.exists()
+
+
 @pytest.mark.parametrize('protocol', ['kfold3', 'kfold:1', 'blocks:x', 'loo:2', 'blocks:'])
 def test_a_bad_protocol_is_a_usage_error_before_loading(tmp_path, capsys, protocol):
     with pytest.raises(SystemExit) as exit_:

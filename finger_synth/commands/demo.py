@@ -49,11 +49,15 @@ def run(args):
     os.environ.setdefault('ROS_DOMAIN_ID', str(51 + os.getpid() % 51))
     for name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
         os.environ.setdefault(name, '1')
+    from finger_synth.demo.run import check_hold_out, DemoOptions, run_demo, StageError
+    try:
+        check_hold_out(args.hold_out, args.quick)
+    except ValueError as error:
+        return fail('demo', f'--hold-out: {error}')
     try:
         prepare_outputs(files=(args.readme_frame,), folders=(args.out,))
     except ValueError as error:
         return fail('demo', error)
-    from finger_synth.demo.run import DemoOptions, run_demo, StageError
     options = DemoOptions(out=args.out, hold_out=args.hold_out, seed=args.seed,
                           quick=args.quick, storage=args.storage,
                           readme_frame=args.readme_frame, verbose=args.verbose)

@@ -39,7 +39,7 @@ from pathlib import Path
 import shutil
 
 from finger_synth.bags.take import write_take_bag
-from finger_synth.corpus.generator import default_takes, generate_corpus
+from finger_synth.corpus.generator import default_takes, generate_corpus, style_takes
 from finger_synth.demo.animation import AnimationData, render_animation
 from finger_synth.demo.graph import run_graph
 from finger_synth.demo.held_out import build_input, crop_take, offline_synthesis, RATE
@@ -134,29 +134,46 @@ def _json_safe(value):
     return value
 
 
+def corpus_takes(quick):
+    """Return the TakeSpecs of the corpus the demo generates (``quick``: rep01..rep03)."""
+    return default_takes(n_protocol=3, n_freeform=0) if quick else style_takes()
+
+
+def check_hold_out(hold_out, quick):
+    """
+    Raise ValueError unless ``hold_out`` names a take of the demo's corpus.
+
+    The names come from the generator's layout (:func:`corpus_takes`), so a wrong name costs
+    nothing: no corpus is generated and no take loaded.
+    """
+    names = [spec.name for spec in corpus_takes(quick)]
+    if hold_out not in names:
+        raise ValueError(f'no take {hold_out!r} (takes: {", ".join(names)})')
+
+
 def run_demo(options, runner=None):
     """
     Run every stage; return (summary text, summary dict).
 
     Raises
     ------
+    ValueError
+        ``options.hold_out`` names no take of the corpus (:func:`check_hold_out`), before
+        any stage.
     StageError
         naming the stage that failed and why.
 
     """
+    check_hold_out(options.hold_out, options.quick)
     out = Path(options.out)
     runner = runner or StageRunner(STAGES)
     quick = options.quick
     with runner.stage('corpus', f'generating the synthetic corpus into {out / "corpus"}'):
         out.mkdir(parents=True, exist_ok=True)
         _clean(out)
-        takes = default_takes(n_protocol=3, n_freeform=0) if quick else None
-        generate_corpus(out / 'corpus', seed=options.seed, takes=takes)
+        generate_corpus(out / 'corpus', seed=options.seed, takes=corpus_takes(quick))
     with runner.stage('train', f'training a model, holding out {options.hold_out}'):
         all_takes = load_takes([out / 'corpus'], progress=True)
-        names = [t.name for t in all_takes]
-        if options.hold_out not in names:
-            raise ValueError(f'no take {options.hold_out!r} in the corpus (takes: {names})')
         held = next(t for t in all_takes if t.name == options.hold_out)
         training = [t for t in all_takes if t.name != options.hold_out]
         model = train_takes(training, progress=True)
