@@ -89,6 +89,18 @@ def test_demo_refuses_an_unknown_hold_out_before_generating(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.parametrize('command', [['train', 'NOWHERE', '--out', 'm.npz'],
+                                     ['bench', '--train']])
+@pytest.mark.parametrize('workers', ['0', '-2', 'two'])
+def test_workers_must_be_positive_at_parse_time(tmp_path, capsys, command, workers):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(_argv(command, tmp_path, None) + ['--workers', workers])
+    assert exit_.value.code == 2
+    assert (f'{command[0]}: error: argument --workers: expected an integer >= 1, '
+            f'got {workers!r}') in capsys.readouterr().err
+    assert not (tmp_path / 'm.npz').exists()
+
+
 @pytest.mark.parametrize('protocol', ['kfold3', 'kfold:1', 'blocks:x', 'loo:2', 'blocks:'])
 def test_a_bad_protocol_is_a_usage_error_before_loading(tmp_path, capsys, protocol):
     with pytest.raises(SystemExit) as exit_:

@@ -21,7 +21,7 @@
 import os
 import tempfile
 
-from finger_synth.commands.outputs import fail, prepare_outputs, write_json
+from finger_synth.commands.outputs import fail, positive_int, prepare_outputs, write_json
 
 HELP = ('measure per-frame filter cost against number of segments (paper table 2), or with '
         '--train the training time and memory')
@@ -80,7 +80,7 @@ def add_arguments(parser):
     parser.add_argument('--data', metavar='DIR',
                         help='with --train: source takes (default: the default corpus, '
                              'generated into a temporary folder)')
-    parser.add_argument('--workers', type=int, default=None,
+    parser.add_argument('--workers', type=positive_int, default=None,
                         help='with --train: training processes (default: train_workers '
                              'decides, 2 from 30,000 frames)')
     parser.add_argument('--seed', type=int, default=0,
@@ -98,8 +98,6 @@ def _run_train(args):
         takes = _sizes(args.train_takes)
     except ValueError as error:
         return fail('bench', f'--train-takes: {error}')
-    if args.workers is not None and args.workers < 1:
-        return fail('bench', f'--workers must be >= 1, got {args.workers}')
     with tempfile.TemporaryDirectory(prefix='bench_corpus_') as scratch:
         data = args.data
         if data is None:

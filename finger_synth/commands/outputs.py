@@ -12,8 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The commands' output paths, made ready before any work so that a bad one costs nothing."""
+"""The commands' output paths and counts, checked before any work so a bad one costs nothing."""
 
+import argparse
 import json
 from pathlib import Path
 import sys
@@ -23,6 +24,28 @@ def fail(command, message):
     """Print ``<command>: error: <message>`` on stderr; return 2, the usage-error status."""
     print(f'{command}: error: {message}', file=sys.stderr)
     return 2
+
+
+def int_at_least(minimum):
+    """
+    Return an argparse ``type=`` that reads an integer >= ``minimum``.
+
+    It raises argparse.ArgumentTypeError, so argparse names the option in its usage error
+    (exit 2) before any work.
+    """
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f'expected an integer >= {minimum}, got {text!r}')
+        return value
+
+    return parse
+
+
+positive_int = int_at_least(1)
 
 
 def _make_folder(folder):

@@ -17,7 +17,7 @@
 import json
 import re
 
-from finger_synth.commands.outputs import fail, prepare_outputs
+from finger_synth.commands.outputs import fail, positive_int, prepare_outputs
 
 HELP = 'train a finger model from BVH takes (segments, clusters, hierarchical HMM)'
 
@@ -51,7 +51,7 @@ def add_arguments(parser):
     parser.add_argument('--params', default=None, metavar='JSON',
                         help='JSON file of training parameters (TrainingParams fields); the '
                              'options above override it')
-    parser.add_argument('--workers', type=int, default=None, metavar='N',
+    parser.add_argument('--workers', type=positive_int, default=None, metavar='N',
                         help='processes that compute features and cluster phases (default: 2, '
                              'at most the CPUs, from 30,000 frames, else 1) and run the ridge '
                              "share's inner folds (default: 2 from 7,500 frames); the model is "
