@@ -35,6 +35,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ElementTree
 
+from finger_synth import cli
 from finger_synth.commands import rviz_config
 from finger_synth.nodes import finger_synth_node, kinect_bridge, replay
 import pytest
@@ -346,8 +347,25 @@ def test_rviz_config_follows_the_body(tmp_path, capsys):
     bad = tmp_path / 'bad.rviz'
     bad.write_text('Visualization Manager: {Displays: []}\n')
     assert rviz_config.run(parser.parse_args(['--template', str(bad), '--out',
-                                              str(out)])) == 1
-    assert 'no rviz_default_plugins/RobotModel' in capsys.readouterr().err
+                                              str(out)])) == 2
+    assert capsys.readouterr().err == (f'rviz-config: error: --template {bad}: no '
+                                       'rviz_default_plugins/RobotModel display in the RViz '
+                                       'config\n')
+    missing = tmp_path / 'missing.rviz'
+    assert rviz_config.run(parser.parse_args(['--template', str(missing), '--out',
+                                              str(out)])) == 2
+    assert capsys.readouterr() == ('', f'rviz-config: error: --template {missing}: not found\n')
+
+
+@pytest.mark.parametrize('body_id', ['-1', 'x'])
+def test_rviz_config_refuses_a_body_id_below_0(tmp_path, capsys, body_id):
+    out = tmp_path / 'hands.rviz'
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(['rviz-config', '--body-id', body_id, '--out', str(out)])
+    assert exit_.value.code == 2
+    assert (f'rviz-config: error: argument --body-id: expected an integer >= 0, got '
+            f'{body_id!r}') in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_synthesis_nodes_publish_per_body_topics_for_robot_state_publisher(launch_file):
@@ -514,6 +532,6 @@ def test_rviz_config_names_the_output_it_cannot_write(tmp_path):
     blocker = tmp_path / 'blocker'
     blocker.write_text('a file where the folder would go')
     result = _rviz_config_process(blocker / 'x.rviz', subprocess.PIPE)
-    assert result.returncode == 1 and result.stdout == b''
+    assert result.returncode == 2 and result.stdout == b''
     assert result.stderr.decode() == \
-        f'rviz_config: error: {blocker}: exists and is not a folder\n'
+        f'rviz-config: error: {blocker}: exists and is not a folder\n'

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-``python -m finger_synth rviz_config``: the RViz config for one body's hands.
+``python -m finger_synth rviz-config``: the RViz config for one body's hands.
 
 RViz's RobotModel looks up every URDF link as ``<TF Prefix>/<link>``; robot_state_publisher
 runs with ``frame_prefix`` ``body_<id>/``, so the display must carry ``TF Prefix``
@@ -27,10 +27,11 @@ from pathlib import Path
 import sys
 import tempfile
 
-from finger_synth.commands.outputs import prepare_outputs
+from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs
 
 HELP = "write the RViz config for one body's hands (RobotModel TF Prefix body_<id>)"
 ROBOT_MODEL_CLASS = 'rviz_default_plugins/RobotModel'
+COMMAND = 'rviz-config'
 
 
 def hand_tf_prefix(body_id: int) -> str:
@@ -68,8 +69,9 @@ def default_template() -> Path:
 
 def add_arguments(parser):
     """Add the rviz_config command's options to ``parser``."""
-    parser.add_argument('--body-id', type=int, default=1, help='body whose hands RViz shows')
-    parser.add_argument('--template', type=Path, default=None,
+    parser.add_argument('--body-id', type=int_at_least(0), default=1,
+                        help='body whose hands RViz shows (>= 0)')
+    parser.add_argument('--template', type=Path, default=None, metavar='FILE',
                         help="RViz config to start from (default: the package's)")
     parser.add_argument('--out', type=Path, default=None,
                         help='file to write (default: finger_synth_body_<id>_<uid>.rviz in '
@@ -78,7 +80,7 @@ def add_arguments(parser):
 
 def run(args):
     """
-    Write the config, print its path (nothing else on stdout); return 0, or 1 on error.
+    Write the config, print its path (nothing else on stdout); return 0, or 2 on bad input.
 
     The path ends with a newline only on a terminal: launch's ``$(command ...)`` does not
     strip its output, and ``rviz2 -d`` would be handed a path ending in a newline.
@@ -86,19 +88,23 @@ def run(args):
     template = args.template or default_template()
     out = args.out or Path(tempfile.gettempdir()) / (
         f'finger_synth_body_{args.body_id}_{os.getuid()}.rviz')
+    named = f'--template {template}' if args.template else str(template)
     try:
-        text = rviz_config_for_body(template.read_text(), args.body_id)
-    except (OSError, ValueError) as error:
-        print(f'rviz_config: {template}: {error}', file=sys.stderr)
-        return 1
+        text = template.read_text()
+    except FileNotFoundError:
+        return fail(COMMAND, f'{named}: not found')
+    except OSError as error:
+        return fail(COMMAND, f'{named}: cannot read: {error.strerror or error}')
+    try:
+        text = rviz_config_for_body(text, args.body_id)
+    except ValueError as error:
+        return fail(COMMAND, f'{named}: {error}')
     try:
         prepare_outputs(files=(out,))
         out.write_text(text)
     except ValueError as error:  # a file in the way of its folder
-        print(f'rviz_config: error: {error}', file=sys.stderr)
-        return 1
-    except OSError as error:  # its message names the path
-        print(f'rviz_config: {error}', file=sys.stderr)
-        return 1
+        return fail(COMMAND, error)
+    except OSError as error:
+        return fail(COMMAND, f'{out}: cannot write: {error.strerror or error}')
     sys.stdout.write(str(out) + ('\n' if sys.stdout.isatty() else ''))
     return 0
