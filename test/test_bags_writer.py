@@ -123,6 +123,8 @@ def test_bad_use_raises_bag_error_naming_the_bag(tmp_path):
         BagRecorder(tmp_path / 'exists')
     with pytest.raises(BagError, match='not a rosbag2 directory'):
         bag_info(tmp_path / 'exists')
+    with pytest.raises(BagError, match=r'nope: no such directory$'):
+        bag_info(tmp_path / 'nope')
     with BagRecorder(tmp_path / 'b') as bag:
         bag.write_joint_state('/joints', START, ['a'], [0.0])
         with pytest.raises(BagError, match='/joints already holds'):

@@ -247,7 +247,7 @@ def test_bad_labels_name_the_file_line_and_field(tmp_path, corpus, text, expecte
 def test_bad_data_directories_are_refused(tmp_path, corpus):
     with pytest.raises(training.TrainingDataError, match='no .bvh files'):
         training.load_takes([tmp_path])
-    with pytest.raises(training.TrainingDataError, match='not a directory'):
+    with pytest.raises(training.TrainingDataError, match='missing: no such file or directory'):
         training.load_takes([tmp_path / 'missing'])
     broken = tmp_path / 'broken'
     broken.mkdir()

@@ -163,7 +163,7 @@ def test_missing_bag_exits_non_zero_with_message(tmp_path):
                              str(tmp_path / 'nope')], env=dict(os.environ),
                             capture_output=True, text=True, timeout=60)
     assert result.returncode != 0
-    assert 'nope' in result.stderr and 'not a rosbag2 directory' in result.stderr
+    assert 'nope: no such directory' in result.stderr
 
 
 def test_topics_the_bag_lacks_are_refused_naming_the_bag_topics(bag):

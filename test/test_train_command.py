@@ -77,7 +77,8 @@ PARAM_FILES = {
 
 
 @pytest.mark.parametrize('case, expected', [
-    ('missing_dir', 'not a directory'),
+    ('missing_dir', 'nowhere: no such file or directory'),
+    ('not_bvh', 'notes.txt: not a directory of BVH takes or a .bvh file'),
     ('labels_short_row', 'labels.csv:2: expected 4 fields'),
     ('bad_params', 'params.json:1: not valid JSON'),
     ('unknown_param', 'params.json:1: colour: unknown training parameter'),
@@ -94,6 +95,9 @@ def test_bad_input_exits_2_with_a_message(data, tmp_path, capsys, case, expected
     args = ['train', str(data), '--out', str(tmp_path / 'm.npz'), '--quiet']
     if case == 'missing_dir':
         args[1] = str(tmp_path / 'nowhere')
+    elif case == 'not_bvh':
+        args[1] = str(tmp_path / 'notes.txt')
+        (tmp_path / 'notes.txt').write_text('')
     elif case.startswith('label'):
         bad = tmp_path / 'bad'
         bad.mkdir()

@@ -63,6 +63,8 @@ class BagMessage:
 
 def _open(path):
     path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such directory')
     if not (path / 'metadata.yaml').is_file():
         raise BagError(f'{path}: not a rosbag2 directory (no metadata.yaml)')
     try:

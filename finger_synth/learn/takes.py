@@ -114,6 +114,8 @@ def _bvh_files(data_dirs):
         elif entry.is_file() and entry.suffix.lower() == '.bvh':
             labels = entry.parent / 'labels.csv'
             found.append((entry, labels if labels.is_file() else None))
+        elif not entry.exists():
+            raise TrainingDataError(f'{entry}: no such file or directory')
         else:
             raise TrainingDataError(f'{entry}: not a directory of BVH takes or a .bvh file')
     if not found:
