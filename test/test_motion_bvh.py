@@ -252,9 +252,19 @@ def test_crlf_and_blank_lines_are_accepted(tmp_path):
     # unbalanced braces: one closing brace too many, one missing
     (lambda t: t.replace('\t}\n}\nMOTION', '\t}\n}\n}\nMOTION'), MOTION_LINE, 'unbalanced'),
     (lambda t: replace_line(t, 19, ''), MOTION_LINE, 'unexpected end of HIERARCHY'),
-    # header CHANNELS count larger than the names given
-    (lambda t: t.replace('CHANNELS 1 Zrotation', 'CHANNELS 2 Zrotation'), 24,
-     "'End' is not a channel name"),
+    # header CHANNELS count larger than the names given: the CHANNELS line is named
+    (lambda t: t.replace('CHANNELS 1 Zrotation', 'CHANNELS 2 Zrotation'), 23,
+     "joint 'Hinge': CHANNELS 2 but 1 channel names"),
+    (lambda t: t.replace('CHANNELS 6 Xposition Yposition Zposition Yrotation Zrotation',
+                         'CHANNELS 6 Xposition Yposition Zposition Yrotation'), 13,
+     "joint 'Slider': CHANNELS 6 but 5 channel names"),
+    # a word that is no channel on the CHANNELS line itself is named
+    (lambda t: t.replace('CHANNELS 1 Zrotation', 'CHANNELS 1 Zrot'), 23,
+     "joint 'Hinge': 'Zrot' is not a channel name"),
+    # the joint name missing: the JOINT (or ROOT) line is named, not the brace's
+    (lambda t: t.replace('JOINT Hinge', 'JOINT'), 20,
+     "expected a joint name after JOINT, got '{'"),
+    (lambda t: t.replace('ROOT Hips', 'ROOT'), 2, "expected a joint name after ROOT, got '{'"),
     # NaN in an OFFSET
     (lambda t: t.replace('OFFSET 10.0 0.0 0.0', 'OFFSET 10.0 nan 0.0'), 22, 'not finite'),
     # more frame lines than Frames

@@ -99,13 +99,15 @@ def _parse_hierarchy(path, lines, scale):
             raise BVHError(path, line, f'{what} OFFSET overflows after scale {scale}')
         return values
 
-    def joint(parent, depth):
+    def joint(parent, depth, keyword, keyword_line):
         line = toks.line()
         if depth > _MAX_DEPTH:
             raise BVHError(path, line, f'joints nested deeper than {_MAX_DEPTH}')
         name = toks.take('joint name')
         if name in ('{', '}'):
-            raise BVHError(path, line, f'expected a joint name, got {name!r}')
+            # The name belongs on the keyword's line; the brace's line would mislead.
+            raise BVHError(path, keyword_line,
+                           f'expected a joint name after {keyword}, got {name!r}')
         if name in names:
             raise BVHError(path, line, f'joint name {name!r} is used twice')
         toks.expect('{')
@@ -114,15 +116,20 @@ def _parse_hierarchy(path, lines, scale):
         parents.append(parent)
         offsets.append(offset(f'joint {name!r}'))
         toks.expect('CHANNELS')
-        line = toks.line()
+        count_line = toks.line()
         count = toks.integer(f'joint {name!r} CHANNELS count')
         if not 0 <= count <= 6:
-            raise BVHError(path, line, f'joint {name!r}: {count} channels, expected 0 to 6')
+            raise BVHError(path, count_line,
+                           f'joint {name!r}: {count} channels, expected 0 to 6')
         chans = []
         for _ in range(count):
             line = toks.line()
             tok = toks.take(f'joint {name!r} channel name')
             chan = normalise_channel(tok)
+            if chan is None and line != count_line:
+                # A word past the CHANNELS line: the count, not that word, is wrong.
+                raise BVHError(path, count_line, f'joint {name!r}: CHANNELS {count} but '
+                               f'{len(chans)} channel names')
             if chan is None:
                 raise BVHError(path, line, f'joint {name!r}: {tok!r} is not a channel name')
             if chan in chans:
@@ -135,7 +142,7 @@ def _parse_hierarchy(path, lines, scale):
             if tok == '}':
                 return
             if tok == 'JOINT':
-                joint(j, depth + 1)
+                joint(j, depth + 1, tok, line)
             elif tok.lower() == 'end':
                 # Some exporters write 'End site' or 'END SITE'.
                 site_line = toks.line()
@@ -151,8 +158,9 @@ def _parse_hierarchy(path, lines, scale):
                 raise BVHError(path, line, f"in joint {name!r}: expected JOINT, End Site or '}}', "
                                f'got {tok!r}')
 
+    root_line = toks.line()
     toks.expect('ROOT')
-    joint(-1, 0)
+    joint(-1, 0, 'ROOT', root_line)
     if toks.peek() is not None:
         tok, line = toks.items[toks.pos]
         if tok == 'ROOT':
