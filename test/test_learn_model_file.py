@@ -167,6 +167,24 @@ def test_wrong_or_missing_arrays_are_refused_naming_the_field(saved, tmp_path, f
         load_model(path)
 
 
+@pytest.mark.parametrize('field, cut, message', [
+    # F comes from means (F = D - H): the arrays after it that agree on F outvote it.
+    ('left.means', (slice(None), slice(1, None)),
+     r"left.means: its shape \(12, 4\) gives F=1, but gains, offsets have F=2"),
+    # An array cut alone is named itself.
+    ('left.offsets', (slice(None), slice(1, None)),
+     r'left.offsets: expected shape \(12, 2\), got \(12, 1\)'),
+    ('left.gains', (slice(None), slice(1, None)),
+     r'left.gains: expected shape \(12, 2, 3\), got \(12, 1, 3\)'),
+])
+def test_a_cut_array_is_named_not_the_intact_ones_after_it(saved, tmp_path, field, cut,
+                                                           message):
+    members = _members(saved)
+    path = _rewrite(members, tmp_path / 'cut.npz', **{field: members[field][cut]})
+    with pytest.raises(ModelFileError, match=message):
+        load_model(path)
+
+
 @pytest.mark.parametrize('updates, message', [
     ({'format': 'other'}, 'metadata.format'),
     ({'hands': ['left', 'up']}, 'metadata.hands'),

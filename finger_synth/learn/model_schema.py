@@ -256,6 +256,7 @@ def read_arrays(fields, arrays, dims, variants=None):
 
     """
     out = {}
+    bound_by = {}  # symbol -> the field whose shape or value bound it
     for field in fields:
         if field.name not in arrays:
             if field.optional:
@@ -272,8 +273,11 @@ def read_arrays(fields, arrays, dims, variants=None):
         for symbol, size in zip(shape, value.shape):
             if isinstance(symbol, str) and symbol not in dims:
                 dims[symbol] = size
+                bound_by[symbol] = field.name
         expected = tuple(dims[s] if isinstance(s, str) else s for s in shape)
         if value.shape != expected:
+            _blame_the_binder(field, value.shape, shape, fields, arrays, dims, bound_by,
+                              variants or {})
             raise ValueError(f'{field.name}: expected shape {expected}, got {value.shape}')
         if field.finite and value.dtype.kind == 'f' and not np.all(np.isfinite(value)):
             raise ValueError(f'{field.name}: contains NaN or infinite values')
@@ -283,9 +287,38 @@ def read_arrays(fields, arrays, dims, variants=None):
         except ValueError as error:
             raise ValueError(f'{field.name}: {error}') from None
         if field.bind is not None:
+            before = set(dims)
             field.bind(value, dims)
+            bound_by.update((symbol, field.name) for symbol in set(dims) - before)
         out[field.name] = value
     return out
+
+
+def _blame_the_binder(field, got, shape, fields, arrays, dims, bound_by, variants):
+    """
+    Raise ValueError naming the array that bound a symbol, when the arrays after it outvote it.
+
+    A column cut from ``means`` binds a wrong F, and every later array with F would be blamed
+    in turn; when ``field`` and at least one later array agree on a size the binder does not
+    give, the binder is the one at fault. Returns when no symbol is outvoted.
+    """
+    later = fields[fields.index(field):]
+    for symbol, size in zip(shape, got):
+        if not isinstance(symbol, str) or dims[symbol] == size or symbol not in bound_by:
+            continue
+        votes = []
+        for other in later:
+            other_shape = other.shape_for(variants)
+            value = arrays.get(other.name)
+            if symbol not in other_shape or value is None or \
+                    np.ndim(value) != len(other_shape):
+                continue
+            votes.append((other.name, np.shape(value)[other_shape.index(symbol)]))
+        if len(votes) >= 2 and all(v == size for _, v in votes):
+            binder = bound_by[symbol]
+            raise ValueError(
+                f'{binder}: its shape {np.shape(arrays[binder])} gives {symbol}={dims[symbol]}, '
+                f'but {", ".join(name for name, _ in votes)} have {symbol}={size}')
 
 
 def _shape_text(field):
