@@ -22,7 +22,7 @@ pytest.importorskip('rclpy')
 from finger_synth.nodes.bench_messages import (  # noqa: E402, I100 - after the rclpy skip
     bench_messages, joint_state_stamp, StampedBytes)
 from finger_synth.nodes.latency_probe import percentile_summary  # noqa: E402
-from finger_synth.tools.latency_bench import format_table, main  # noqa: E402
+from finger_synth.tools.latency_bench import format_table, main, PROG  # noqa: E402
 import numpy as np  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from ros_test_support import write_synthetic_model  # noqa: E402
@@ -109,7 +109,7 @@ def test_non_positive_seconds_or_negative_warmup_are_refused(options, message, c
         main(['--bodies', '1', *options])  # a later --bodies replaces this one
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
-    assert 'latency_bench: error: ' in err and message in err
+    assert f'{PROG}: error: ' in err and message in err
 
 
 @pytest.mark.ros
@@ -119,7 +119,7 @@ def test_an_unreadable_model_is_an_error_line_not_a_traceback(tmp_path, capsys):
     for model in (tmp_path / 'nope.npz', truncated):
         assert main(['--model', str(model), '--bodies', '1', '--seconds', '1']) == 2
         err = capsys.readouterr().err
-        assert err.startswith('latency_bench: error: ') and str(model) in err
+        assert err.startswith(f'{PROG}: error: ') and str(model) in err
         assert err.count('\n') == 1
 
 
@@ -128,5 +128,23 @@ def test_a_json_path_that_is_a_folder_is_refused_before_any_run(tmp_path, capsys
         main(['--bodies', '1', '--json', str(tmp_path)])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.splitlines()[-1]
-    assert err.startswith('latency_bench: error: --json') and str(tmp_path) in err
+    assert err.startswith(f'{PROG}: error: --json') and str(tmp_path) in err
     assert 'burners' not in err  # no run started (its progress line names them)
+
+
+def test_help_names_the_console_script_setup_py_installs(capsys):
+    import ast
+    from pathlib import Path
+
+    from finger_synth.tools import graph_runner
+    setup = (Path(__file__).resolve().parents[1] / 'setup.py').read_text()
+    scripts = dict(entry.replace(' ', '').split('=') for entry in next(
+        ast.literal_eval(node.value) for node in ast.walk(ast.parse(setup))
+        if isinstance(node, ast.keyword) and node.arg == 'entry_points')['console_scripts'])
+    for module, parse in (('finger_synth.tools.latency_bench', main),
+                          ('finger_synth.tools.graph_runner', graph_runner.main)):
+        (script,) = [name for name, target in scripts.items() if target == module + ':main']
+        with pytest.raises(SystemExit) as exit_info:
+            parse(['--help'])
+        assert exit_info.value.code == 0
+        assert capsys.readouterr().out.startswith(f'usage: {script} '), module

@@ -57,6 +57,8 @@ from finger_synth.synthesis.parameters import SetupError
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
 import numpy as np
 
+# The console script of setup.py (``ros2 run finger_synth finger_synth_latency_bench``).
+PROG = 'finger_synth_latency_bench'
 _BASE_NS = 1_700_000_000 * 10**9
 # A busy loop: one burner keeps one core busy.
 BURNER = 'while True:\n    pass\n'
@@ -169,10 +171,10 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
     try:
         probe = Probe(context, n_bodies, args.seconds, args.tf_layout)
         if not wait_matched(probe):
-            print('latency_bench: the node did not come up:\n' + log_path.read_text(),
+            print(f'{PROG}: the node did not come up:\n' + log_path.read_text(),
                   file=sys.stderr)
             return None
-        print(f"latency_bench: {n_bodies} bod{'y' if n_bodies == 1 else 'ies'}, {n_burners} "
+        print(f"{PROG}: {n_bodies} bod{'y' if n_bodies == 1 else 'ies'}, {n_burners} "
               f'burners, {args.seconds:g} s ...',
               file=sys.stderr, flush=True)
         result = probe.run(process.pid, warmup=args.warmup)
@@ -191,7 +193,7 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
 
 def main(argv=None) -> int:
     """Run the benchmark; return 0, 1 when the node does not come up, 2 on bad arguments."""
-    parser = argparse.ArgumentParser(prog='latency_bench', description=__doc__.split('\n\n')[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n\n')[0])
     parser.add_argument('--model', help='model file (default: a synthetic 2 x 1200-state one)')
     parser.add_argument('--bodies', type=int, nargs='+', default=[1, 6],
                         help='body counts to run, one node start each (default: 1 6)')
@@ -246,7 +248,7 @@ def main(argv=None) -> int:
                             return 1
                         results.append(result)
         except SetupError as error:  # an unreadable --model, met by the in-process timing
-            print(f'latency_bench: error: --model: {error}', file=sys.stderr)
+            print(f'{PROG}: error: --model: {error}', file=sys.stderr)
             return 2
     report = {'model': str(args.model or 'synthetic'), 'rate_hz': RATE,
               'blas_threads': os.environ.get('OPENBLAS_NUM_THREADS', 'unset'),
