@@ -148,3 +148,20 @@ def test_help_names_the_console_script_setup_py_installs(capsys):
             parse(['--help'])
         assert exit_info.value.code == 0
         assert capsys.readouterr().out.startswith(f'usage: {script} '), module
+
+
+def _row(paced):
+    return {'bodies': 1, 'burners': 0, 'input_rate_hz': 30.0, 'output_rate_hz_per_body': 30.0,
+            'answered_fraction': 1.0, 'late_frames': 0,
+            'tf_to_joint_state': {'median_ms': 1.0, 'p99_ms': 2.0, 'max_ms': 3.0},
+            'node_processing': {'median_ms': 0.5, 'p99_ms': 0.9},
+            'node_cpu_ms_per_body_frame': 1.5, 'node_cpu_ms_per_body_frame_above_idle': 1.0,
+            'in_process_cpu_ms_per_body_frame': 0.4,
+            'in_process_paced_cpu_ms_per_body_frame': paced, 'load_average_1min': [0.5, 0.7]}
+
+
+def test_a_paced_timing_not_run_prints_a_dash():
+    lines = format_table([_row(None), _row(0.625)]).splitlines()
+    # The paced cell is the last but one column.
+    assert [line.split()[-2] for line in lines[1:]] == ['-', '0.62']
+    assert 'nan' not in lines[1]

@@ -146,6 +146,9 @@ def format_table(results) -> str:
              'above idle  in-process  paced  load']
     for r in results:
         lat, proc = r['tf_to_joint_state'], r['node_processing']
+        # None (JSON null): --paced-frames 0 did not run it.
+        paced = r.get('in_process_paced_cpu_ms_per_body_frame')
+        paced = '-' if paced is None else f'{paced:.2f}'
         lines.append(f"{r['bodies']:>6}  {r['burners']:>7}  {r['input_rate_hz']:>8.2f}  "
                      f"{r['output_rate_hz_per_body']:>14.2f}  {r['answered_fraction']:>8.1%}  "
                      f"{r['late_frames']:>4}  "
@@ -154,7 +157,7 @@ def format_table(results) -> str:
                      f"{r['node_cpu_ms_per_body_frame']:>23.2f}  "
                      f"{r['node_cpu_ms_per_body_frame_above_idle']:>10.2f}  "
                      f"{r['in_process_cpu_ms_per_body_frame']:>10.2f}  "
-                     f"{r.get('in_process_paced_cpu_ms_per_body_frame', float('nan')):>5.2f}  "
+                     f'{paced:>5}  '
                      f"{r['load_average_1min'][0]:.1f}-{r['load_average_1min'][1]:.1f}")
     return '\n'.join(lines)
 
@@ -164,7 +167,7 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
     burners = start_burners(n_burners)
     in_process = in_process_cpu(model, n_bodies, args.in_process_frames, args.tf_layout)
     paced = (in_process_cpu(model, n_bodies, args.paced_frames, args.tf_layout, paced=True)
-             if args.paced_frames else float('nan'))
+             if args.paced_frames else None)
     log = open(log_path, 'w')
     process = start_node(model, log, n_bodies)
     probe = None
