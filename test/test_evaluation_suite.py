@@ -130,3 +130,14 @@ def test_reduced_help_counts_the_takes_reduced_corpora_makes():
     subparsers = next(a for a in cli.build_parser()._actions if a.dest == 'command')
     text = ' '.join(subparsers.choices['evaluate-suite'].format_help().split())
     assert f"{counts['joerg']} joerg takes, {counts['solo']} solo takes" in text, text
+
+
+def test_negligible_figures_print_as_evaluate_prints_them():
+    from finger_synth.evaluation import report
+    mean_pose = {'method': 'mean_pose', 'estimation_rate': None, 'finger_rmse_deg': 12.0,
+                 'jerk_ratio': 3.78e-28, 'baselines': {}}
+    document = {'entries': [{'name': 'joerg-seed0', 'protocol': 'loo',
+                             'methods': suite.method_figures(mean_pose)}]}
+    row = suite.format_table(document).splitlines()[1].split()
+    assert row == ['joerg-seed0', 'mean_pose', '12.00', '~0']  # no rate: no rate column
+    assert report.format_rate_table(mean_pose).splitlines()[1].split()[-1] == '~0'

@@ -38,8 +38,13 @@ def method_rows(report):
 NEGLIGIBLE = 1e-6
 
 
-def _number(value, pattern):
-    """Format ``value`` for a table cell: '-' for None, '~0' for a nonzero below NEGLIGIBLE."""
+def format_figure(value, pattern):
+    """
+    Return a table cell: '-' for None, '~0' for a nonzero below NEGLIGIBLE, else ``pattern``.
+
+    Every figure table (evaluate's, the suite's) formats through this, so one figure reads
+    the same in each.
+    """
     if value is None:
         return '-'
     if value != 0 and abs(value) < NEGLIGIBLE:
@@ -54,10 +59,10 @@ def format_rate_table(report):
     for name, figures in method_rows(report):
         rate = figures.get('estimation_rate')
         lines.append('%-24s %9s %9s %9s %11s' % (
-            name, _number(rate * 100 if rate is not None else None, '%.1f %%'),
-            _number(figures.get('finger_rmse_deg'), '%.2f'),
-            _number(figures.get('finger_p95_deg'), '%.2f'),
-            _number(figures.get('jerk_ratio'), '%.3g')))
+            name, format_figure(rate * 100 if rate is not None else None, '%.1f %%'),
+            format_figure(figures.get('finger_rmse_deg'), '%.2f'),
+            format_figure(figures.get('finger_p95_deg'), '%.2f'),
+            format_figure(figures.get('jerk_ratio'), '%.3g')))
     lines.append('%-24s %7.1f %%   (paper, section 6.2)'
                  % ('paper as reported', PAPER_RATE * 100))
     lines.append('%-24s %7.1f %%   (offline; as the paper reports it)'
@@ -92,11 +97,11 @@ def format_motion_table(report):
 
     def line(name, figures):
         lines.append('%-34s %9s %8s %7s %7s %7s' % (
-            name[:34], _number(figures.get('finger_rmse_deg'), '%.2f'),
-            _number(figures.get('finger_rmse_ratio'), '%.3f'),
-            _number(figures.get('finger_corr'), '%.3f'),
-            _number(figures.get('motion_ratio'), '%.3f'),
-            _number(figures.get('lag_frames'), '%.1f')))
+            name[:34], format_figure(figures.get('finger_rmse_deg'), '%.2f'),
+            format_figure(figures.get('finger_rmse_ratio'), '%.3f'),
+            format_figure(figures.get('finger_corr'), '%.3f'),
+            format_figure(figures.get('motion_ratio'), '%.3f'),
+            format_figure(figures.get('lag_frames'), '%.1f')))
 
     for name, figures in method_rows(report):
         line(name, figures)

@@ -37,7 +37,7 @@ import sys
 import time
 
 from finger_synth.corpus.generator import generate_corpus, style_takes
-from finger_synth.evaluation.report import method_rows
+from finger_synth.evaluation.report import format_figure, method_rows
 from matplotlib.figure import Figure
 import numpy as np
 
@@ -271,13 +271,9 @@ def worst_case(suite, kind=None):
 
 
 def _cell(metric, value):
-    if value is None:
-        return '-'
     if metric == 'estimation_rate':
-        return '%.1f %%' % (100 * value)
-    if metric == 'jerk_ratio':
-        return '%.3g' % value
-    return '%.2f' % value
+        return format_figure(None if value is None else 100 * value, '%.1f %%')
+    return format_figure(value, '%.3g' if metric == 'jerk_ratio' else '%.2f')
 
 
 _HEADINGS = {'estimation_rate': 'rate', 'finger_rmse_deg': 'rmse_deg', 'finger_p95_deg': 'p95_deg',
