@@ -197,3 +197,33 @@ def test_a_wrong_typed_parameter_stops_the_graph_without_a_traceback(model_file)
     assert 'synthesis exited early with code 1' in text, text
     assert "parameter max_bodies: expected int like 6, got 'six'" in text, text
     assert 'Traceback' not in text and 'KeyboardInterrupt' not in text, text
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_duration_counts_from_the_first_recorded_message(model_file, tmp_path):
+    record = tmp_path / 'joint_states.jsonl'
+    # Start-up alone (three rclpy imports, the model) takes seconds here: counted from the
+    # start of the processes, 2 s would record little or nothing.
+    result = subprocess.run(
+        [sys.executable, '-m', 'finger_synth.tools.graph_runner', '--model', str(model_file),
+         '--record', str(record), '--duration', '2', '--synth-param', 'lost_timeout:=0.5'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=dict(os.environ), cwd=REPO,
+        timeout=150)
+    assert result.returncode == 0, result.stdout.decode()
+    received = np.array([r.receive_ns for r in read_joint_state_log(record)]) * 1e-9
+    assert received[-1] - received[0] >= 1.5, result.stdout.decode()
+
+
+@pytest.mark.ros
+def test_a_graph_that_records_nothing_stops_and_fails(model_file, tmp_path, monkeypatch):
+    from finger_synth.tools import graph_runner
+    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 3.0)
+    stream = io.StringIO()
+    record = tmp_path / 'never.jsonl'
+    # No bridge: no TF, so the synthesis node publishes nothing to record.
+    options = GraphOptions(model=str(model_file), bridge=False, record=str(record),
+                           config_dir=str(REPO / 'config'))
+    assert run_graph(graph_children(options), duration=1.0, stream=stream,
+                     record=str(record)) == 1
+    assert f'no JointState recorded in {record} within 3 s' in stream.getvalue()

@@ -31,9 +31,8 @@ import threading
 import time
 
 from finger_synth.synthesis.recording import read_joint_state_log
-from finger_synth.tools.graph_runner import CLEAN_EXITS, Graph, graph_children, GraphOptions
-
-STARTUP_TIMEOUT_S = 60.0  # a loaded 2-core machine needs a while to import rclpy three times
+from finger_synth.tools.graph_runner import (CLEAN_EXITS, Graph, graph_children, GraphOptions,
+                                             STARTUP_TIMEOUT_S)
 
 
 class GraphError(RuntimeError):

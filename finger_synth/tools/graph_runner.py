@@ -19,11 +19,13 @@ The stand-in for ``ros2 launch`` where launch is not installed: the same executa
 same parameter files the launch files use (every ``config/*.yaml`` that has a section for the
 node, or for ``/**``), plus overrides. Children share this process's environment (ROS domain,
 discovery range), their output is forwarded line by line with a ``[name]`` prefix, and the
-runner stops them with SIGTERM (then SIGINT, then SIGKILL) when its duration is over, when it
-gets SIGINT/SIGTERM itself, or when any child dies: every node stops on SIGTERM as cleanly as
-on SIGINT, and a child still importing its modules ends on SIGTERM without the
-KeyboardInterrupt traceback SIGINT would print. Exit code 0 when every child ran until the
-stop and ended cleanly; 1 when one died early or ended with an error.
+runner stops them with SIGTERM (then SIGINT, then SIGKILL) when its duration is over (with a
+recorder, counted from the first recorded message), when it gets SIGINT/SIGTERM itself, or
+when any child dies: every node stops on SIGTERM as cleanly as on SIGINT, and a child still
+importing its modules ends on SIGTERM without the KeyboardInterrupt traceback SIGINT would
+print. Exit code 0 when every child ran until the stop and ended cleanly; 1 when one died
+early or ended with an error, or when a recorder recorded nothing within
+``STARTUP_TIMEOUT_S``.
 
 Example::
 
@@ -46,6 +48,9 @@ import yaml
 # Exit codes of a child that we stopped ourselves and that count as clean.
 CLEAN_EXITS = (0, -signal.SIGINT, -signal.SIGTERM, 128 + signal.SIGINT, 128 + signal.SIGTERM)
 STOP_GRACE = 5.0  # seconds a child gets after SIGTERM, then again after SIGINT
+# How long a graph may take to record its first JointState (a loaded 2-core machine needs a
+# while to import rclpy three times).
+STARTUP_TIMEOUT_S = 60.0
 
 
 @dataclasses.dataclass
@@ -275,6 +280,7 @@ class Graph:
         self.stream = stream or sys.stderr
         self.processes = {}
         self.early_exits = {}
+        self.never_recorded = False
         self._threads = []
         self._lock = threading.Lock()
 
@@ -302,10 +308,25 @@ class Graph:
         with self._lock:
             print(f'[finger_synth_graph] {text}', file=self.stream, flush=True)
 
-    def watch(self, duration: float | None, stop_event: threading.Event) -> None:
-        """Return when ``duration`` s are over, ``stop_event`` is set, or a child died."""
-        deadline = None if duration is None else time.monotonic() + duration
+    def watch(self, duration: float | None, stop_event: threading.Event,
+              record: str | None = None) -> None:
+        """
+        Return when ``duration`` s are over, ``stop_event`` is set, or a child died.
+
+        With ``record`` (the recorder's JSON-lines file) the duration counts from its first
+        line, so that start-up (seconds on a loaded machine) does not eat the recording; if
+        none comes within STARTUP_TIMEOUT_S, ``never_recorded`` is set and the watch ends.
+        """
+        started = time.monotonic()
+        deadline = None if duration is None or record else started + duration
         while not stop_event.is_set():
+            if deadline is None and duration is not None and _has_a_line(record):
+                deadline = time.monotonic() + duration
+            if deadline is None and record and time.monotonic() - started > STARTUP_TIMEOUT_S:
+                self.never_recorded = True
+                self._say(f'no JointState recorded in {record} within '
+                          f'{STARTUP_TIMEOUT_S:.0f} s: stopping the graph')
+                return
             for name, process in self.processes.items():
                 code = process.poll()
                 if code is not None:
@@ -342,14 +363,27 @@ class Graph:
         return codes
 
 
+def _has_a_line(path) -> bool:
+    """Return True once the JSON-lines file ``path`` holds its first (flushed) line."""
+    try:
+        return os.path.getsize(path) > 0
+    except OSError:  # not created yet
+        return False
+
+
 def run_graph(children: list, duration: float | None, stream=None,
-              stop_event: threading.Event | None = None) -> int:
-    """Run the graph until the duration, a stop request or a death; return the exit code."""
+              stop_event: threading.Event | None = None, record: str | None = None) -> int:
+    """
+    Run the graph until the duration, a stop request or a death; return the exit code.
+
+    ``record``: the recorder's file; the duration then counts from its first line
+    (:meth:`Graph.watch`), and no line within STARTUP_TIMEOUT_S is a failure.
+    """
     graph = Graph(children, stream)
     stop_event = stop_event or threading.Event()
     try:
         graph.start()
-        graph.watch(duration, stop_event)
+        graph.watch(duration, stop_event, record)
     finally:
         codes = graph.stop()
     failed = dict(graph.early_exits)
@@ -358,7 +392,7 @@ def run_graph(children: list, duration: float | None, stream=None,
     if failed:
         graph._say('failed: ' + ', '.join(f'{n} (exit {c})' for n, c in failed.items()))
         return 1
-    return 0
+    return 1 if graph.never_recorded else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -372,7 +406,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--source', default='simulated',
                         help="bridge source (default 'simulated')")
     parser.add_argument('--duration', type=float, default=None,
-                        help='seconds to run (default: until Ctrl-C)')
+                        help='seconds to run (default: until Ctrl-C); with --record counted '
+                             'from the first recorded message, so start-up does not shorten '
+                             f'the recording (none within {STARTUP_TIMEOUT_S:.0f} s: exit 1); '
+                             'without, from the start of the processes')
     parser.add_argument('--record', metavar='JSONL',
                         help='run joint_state_recorder writing this JSON-lines file')
     parser.add_argument('--record-bag', metavar='DIR',
@@ -409,7 +446,7 @@ def main(argv=None) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, request_stop)
-    return run_graph(children, options.duration, stop_event=stop_event)
+    return run_graph(children, options.duration, stop_event=stop_event, record=options.record)
 
 
 if __name__ == '__main__':
