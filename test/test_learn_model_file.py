@@ -170,7 +170,7 @@ def test_wrong_or_missing_arrays_are_refused_naming_the_field(saved, tmp_path, f
 @pytest.mark.parametrize('field, cut, message', [
     # F comes from means (F = D - H): the arrays after it that agree on F outvote it.
     ('left.means', (slice(None), slice(1, None)),
-     r"left.means: its shape \(12, 4\) gives F=1, but gains, offsets have F=2"),
+     r'left.means: its shape \(12, 4\) gives F=1, but gains, offsets have F=2'),
     # An array cut alone is named itself.
     ('left.offsets', (slice(None), slice(1, None)),
      r'left.offsets: expected shape \(12, 2\), got \(12, 1\)'),

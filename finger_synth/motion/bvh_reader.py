@@ -85,6 +85,30 @@ class _Tokens:
             raise BVHError(self.path, line, f'{what}: {tok!r} is not an integer') from None
 
 
+def _channels(toks, path, name):
+    """Read joint ``name``'s ``CHANNELS n name...``; return the normalised channel names."""
+    toks.expect('CHANNELS')
+    count_line = toks.line()
+    count = toks.integer(f'joint {name!r} CHANNELS count')
+    if not 0 <= count <= 6:
+        raise BVHError(path, count_line, f'joint {name!r}: {count} channels, expected 0 to 6')
+    chans = []
+    for _ in range(count):
+        line = toks.line()
+        tok = toks.take(f'joint {name!r} channel name')
+        chan = normalise_channel(tok)
+        if chan is None and line != count_line:
+            # A word past the CHANNELS line: the count, not that word, is wrong.
+            raise BVHError(path, count_line, f'joint {name!r}: CHANNELS {count} but '
+                           f'{len(chans)} channel names')
+        if chan is None:
+            raise BVHError(path, line, f'joint {name!r}: {tok!r} is not a channel name')
+        if chan in chans:
+            raise BVHError(path, line, f'joint {name!r}: channel {chan} repeated')
+        chans.append(chan)
+    return tuple(chans)
+
+
 def _parse_hierarchy(path, lines, scale):
     """Parse the HIERARCHY lines into a Skeleton (offsets scaled)."""
     toks = _Tokens(path, lines)
@@ -115,27 +139,7 @@ def _parse_hierarchy(path, lines, scale):
         names.append(name)
         parents.append(parent)
         offsets.append(offset(f'joint {name!r}'))
-        toks.expect('CHANNELS')
-        count_line = toks.line()
-        count = toks.integer(f'joint {name!r} CHANNELS count')
-        if not 0 <= count <= 6:
-            raise BVHError(path, count_line,
-                           f'joint {name!r}: {count} channels, expected 0 to 6')
-        chans = []
-        for _ in range(count):
-            line = toks.line()
-            tok = toks.take(f'joint {name!r} channel name')
-            chan = normalise_channel(tok)
-            if chan is None and line != count_line:
-                # A word past the CHANNELS line: the count, not that word, is wrong.
-                raise BVHError(path, count_line, f'joint {name!r}: CHANNELS {count} but '
-                               f'{len(chans)} channel names')
-            if chan is None:
-                raise BVHError(path, line, f'joint {name!r}: {tok!r} is not a channel name')
-            if chan in chans:
-                raise BVHError(path, line, f'joint {name!r}: channel {chan} repeated')
-            chans.append(chan)
-        channels.append(tuple(chans))
+        channels.append(_channels(toks, path, name))
         while True:
             line = toks.line()
             tok = toks.take(f"'}}' closing joint {name!r}")
