@@ -105,10 +105,13 @@ def test_figures_are_real_images(demo):
 
 
 def test_a_failing_stage_is_named_and_exits_non_zero(tmp_path):
+    # DDS refuses a domain above 232, so the graph's processes die at start-up. (An unknown
+    # --hold-out, which used to fail the train stage, is now refused before any stage.)
     result = subprocess.run(
-        [sys.executable, '-m', 'finger_synth', 'demo', '--quick', '--out', str(tmp_path),
-         '--hold-out', 'rep99'], env=dict(os.environ), capture_output=True, text=True,
+        [sys.executable, '-m', 'finger_synth', 'demo', '--quick', '--out', str(tmp_path)],
+        env=dict(os.environ, ROS_DOMAIN_ID='300'), capture_output=True, text=True,
         timeout=300)
     assert result.returncode == 1
-    assert 'stage "train" failed' in result.stderr and 'rep99' in result.stderr
+    assert 'demo: stage "graph" failed: ' in result.stderr and 'exited with code' in \
+        result.stderr
     assert 'Traceback' not in result.stderr
