@@ -81,6 +81,26 @@ def test_demo_refuses_an_out_that_is_a_file(tmp_path, capsys):
     assert capsys.readouterr().err == f'demo: error: {blocker}: exists and is not a folder\n'
 
 
+def test_demo_refuses_an_unknown_hold_out_before_generating(tmp_path, capsys):
+    out = tmp_path / 'demo'
+    assert cli.main(['demo', '--hold-out', 'rep99', '--quick', '--out', str(out)]) == 2
+    assert capsys.readouterr().err == \
+        "demo: error: --hold-out: no take 'rep99' (takes: rep01, rep02, rep03)\n"
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('command', [['train', 'NOWHERE', '--out', 'm.npz'],
+                                     ['bench', '--train']])
+@pytest.mark.parametrize('workers', ['0', '-2', 'two'])
+def test_workers_must_be_positive_at_parse_time(tmp_path, capsys, command, workers):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(_argv(command, tmp_path, None) + ['--workers', workers])
+    assert exit_.value.code == 2
+    assert (f'{command[0]}: error: argument --workers: expected an integer >= 1, '
+            f'got {workers!r}') in capsys.readouterr().err
+    assert not (tmp_path / 'm.npz').exists()
+
+
 @pytest.mark.parametrize('protocol', ['kfold3', 'kfold:1', 'blocks:x', 'loo:2', 'blocks:'])
 def test_a_bad_protocol_is_a_usage_error_before_loading(tmp_path, capsys, protocol):
     with pytest.raises(SystemExit) as exit_:
@@ -97,6 +117,18 @@ def test_good_protocols_parse(protocol):
     args = cli.build_parser().parse_args(['evaluate', 'd', '--report', 'r', '--protocol',
                                           protocol])
     assert args.protocol == protocol
+
+
+def test_kfold_with_more_folds_than_takes_is_refused_before_training(tmp_path, capsys):
+    from test_learn_training import write_corpus
+    data = write_corpus(tmp_path / 'data', n_takes=3, seed=0)
+    report_path = tmp_path / 'r.json'
+    code = cli.main(['evaluate', str(data), '--report', str(report_path), '--protocol',
+                     'kfold:9', '--quiet'])
+    assert code == 2
+    assert capsys.readouterr().err == \
+        f'evaluate: error: --protocol kfold:9 needs at least 9 takes, {data} has 3\n'
+    assert not report_path.exists()
 
 
 def _parsers():

@@ -57,6 +57,8 @@ from finger_synth.synthesis.parameters import SetupError
 from finger_synth.tools.graph_runner import start_node_process, stop_node_process
 import numpy as np
 
+# The console script of setup.py (``ros2 run finger_synth finger_synth_latency_bench``).
+PROG = 'finger_synth_latency_bench'
 _BASE_NS = 1_700_000_000 * 10**9
 # A busy loop: one burner keeps one core busy.
 BURNER = 'while True:\n    pass\n'
@@ -144,6 +146,9 @@ def format_table(results) -> str:
              'above idle  in-process  paced  load']
     for r in results:
         lat, proc = r['tf_to_joint_state'], r['node_processing']
+        # None (JSON null): --paced-frames 0 did not run it.
+        paced = r.get('in_process_paced_cpu_ms_per_body_frame')
+        paced = '-' if paced is None else f'{paced:.2f}'
         lines.append(f"{r['bodies']:>6}  {r['burners']:>7}  {r['input_rate_hz']:>8.2f}  "
                      f"{r['output_rate_hz_per_body']:>14.2f}  {r['answered_fraction']:>8.1%}  "
                      f"{r['late_frames']:>4}  "
@@ -152,7 +157,7 @@ def format_table(results) -> str:
                      f"{r['node_cpu_ms_per_body_frame']:>23.2f}  "
                      f"{r['node_cpu_ms_per_body_frame_above_idle']:>10.2f}  "
                      f"{r['in_process_cpu_ms_per_body_frame']:>10.2f}  "
-                     f"{r.get('in_process_paced_cpu_ms_per_body_frame', float('nan')):>5.2f}  "
+                     f'{paced:>5}  '
                      f"{r['load_average_1min'][0]:.1f}-{r['load_average_1min'][1]:.1f}")
     return '\n'.join(lines)
 
@@ -162,17 +167,17 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
     burners = start_burners(n_burners)
     in_process = in_process_cpu(model, n_bodies, args.in_process_frames, args.tf_layout)
     paced = (in_process_cpu(model, n_bodies, args.paced_frames, args.tf_layout, paced=True)
-             if args.paced_frames else float('nan'))
+             if args.paced_frames else None)
     log = open(log_path, 'w')
     process = start_node(model, log, n_bodies)
     probe = None
     try:
         probe = Probe(context, n_bodies, args.seconds, args.tf_layout)
         if not wait_matched(probe):
-            print('latency_bench: the node did not come up:\n' + log_path.read_text(),
+            print(f'{PROG}: the node did not come up:\n' + log_path.read_text(),
                   file=sys.stderr)
             return None
-        print(f"latency_bench: {n_bodies} bod{'y' if n_bodies == 1 else 'ies'}, {n_burners} "
+        print(f"{PROG}: {n_bodies} bod{'y' if n_bodies == 1 else 'ies'}, {n_burners} "
               f'burners, {args.seconds:g} s ...',
               file=sys.stderr, flush=True)
         result = probe.run(process.pid, warmup=args.warmup)
@@ -191,7 +196,7 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
 
 def main(argv=None) -> int:
     """Run the benchmark; return 0, 1 when the node does not come up, 2 on bad arguments."""
-    parser = argparse.ArgumentParser(prog='latency_bench', description=__doc__.split('\n\n')[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n\n')[0])
     parser.add_argument('--model', help='model file (default: a synthetic 2 x 1200-state one)')
     parser.add_argument('--bodies', type=int, nargs='+', default=[1, 6],
                         help='body counts to run, one node start each (default: 1 6)')
@@ -246,7 +251,7 @@ def main(argv=None) -> int:
                             return 1
                         results.append(result)
         except SetupError as error:  # an unreadable --model, met by the in-process timing
-            print(f'latency_bench: error: --model: {error}', file=sys.stderr)
+            print(f'{PROG}: error: --model: {error}', file=sys.stderr)
             return 2
     report = {'model': str(args.model or 'synthetic'), 'rate_hz': RATE,
               'blas_threads': os.environ.get('OPENBLAS_NUM_THREADS', 'unset'),
