@@ -25,15 +25,16 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from finger_synth.bags.reader import read_bag
 from finger_synth.motion.finger_angles import joint_names
 from finger_synth.synthesis.recording import (JointStateLog, JointStateRecord,
                                               read_joint_state_log, RecordingError)
-from finger_synth.tools.graph_runner import (build_parser, check_override, graph_children,
-                                             GraphOptions, main, model_is_given,
-                                             params_files_for, run_graph)
+from finger_synth.tools.graph_runner import (build_parser, check_override, Graph,
+                                             graph_children, GraphOptions, main,
+                                             model_is_given, params_files_for, run_graph)
 
 import numpy as np
 import pytest
@@ -227,3 +228,24 @@ def test_a_graph_that_records_nothing_stops_and_fails(model_file, tmp_path, monk
     assert run_graph(graph_children(options), duration=1.0, stream=stream,
                      record=str(record)) == 1
     assert f'no JointState recorded in {record} within 3 s' in stream.getvalue()
+
+
+@pytest.mark.parametrize('duration', [None, 0.4])
+def test_a_recording_graph_runs_its_duration_from_the_first_line_or_until_stopped(
+        tmp_path, monkeypatch, duration):
+    from finger_synth.tools import graph_runner
+    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 0.2)
+    record = tmp_path / 'states.jsonl'
+    record.write_text('{}\n')  # recorded from the start: the start-up limit no longer applies
+    graph, stop = Graph([], stream=io.StringIO()), threading.Event()
+    watcher = threading.Thread(target=graph.watch, args=(duration, stop, str(record)))
+    started = time.monotonic()
+    watcher.start()
+    watcher.join(timeout=1.5)
+    if duration is None:
+        assert watcher.is_alive()  # no duration: until stopped, however long it records
+        stop.set()
+        watcher.join(timeout=5.0)
+    else:
+        assert time.monotonic() - started < 1.5
+    assert not watcher.is_alive() and not graph.never_recorded

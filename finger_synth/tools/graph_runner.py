@@ -319,10 +319,12 @@ class Graph:
         """
         started = time.monotonic()
         deadline = None if duration is None or record else started + duration
+        recorded = not record
         while not stop_event.is_set():
-            if deadline is None and duration is not None and _has_a_line(record):
-                deadline = time.monotonic() + duration
-            if deadline is None and record and time.monotonic() - started > STARTUP_TIMEOUT_S:
+            if not recorded and _has_a_line(record):
+                recorded = True
+                deadline = None if duration is None else time.monotonic() + duration
+            if not recorded and time.monotonic() - started > STARTUP_TIMEOUT_S:
                 self.never_recorded = True
                 self._say(f'no JointState recorded in {record} within '
                           f'{STARTUP_TIMEOUT_S:.0f} s: stopping the graph')
