@@ -160,3 +160,6 @@ def test_simulated_source_names_a_bad_take(tmp_path):
         SimulatedSource(take_provider(bad)).start()
     with pytest.raises(SourceError, match='rep99: no such take'):
         SimulatedSource(take_provider('corpus:rep99')).start()
+    # A corpus take brings its own rig: a mapping given with it would go unused, so it is refused.
+    with pytest.raises(SourceError, match=r"corpus:rep01: a mapping \('foo'\) applies to a BVH"):
+        SimulatedSource(take_provider('corpus:rep01', mapping='foo')).start()

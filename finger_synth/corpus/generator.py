@@ -284,13 +284,22 @@ def take_provider(source, mapping=None, scale=1.0):
     -------
     callable
         Without arguments, loads and returns the MocapTake; ValueError (BVHError,
-        MappingError) or OSError naming the take when it cannot.
+        MappingError) or OSError naming the take when it cannot, and ValueError for a
+        ``mapping`` given with a corpus take.
 
     """
     source = str(source) if source else DEFAULT_TAKE
     if source.startswith(CORPUS_PREFIX):
+        if mapping is not None:
+            # A corpus take brings its own rig; a mapping given for it would go unused.
+            return functools.partial(_refuse, f'{source}: a mapping ({mapping!r}) applies to a '
+                                              'BVH file; a corpus take brings its own')
         return functools.partial(corpus_take, source[len(CORPUS_PREFIX):])
     return functools.partial(_file_take, source, mapping, scale)
+
+
+def _refuse(message: str):
+    raise ValueError(message)
 
 
 def _label_rows(intervals, fps, n_frames):
