@@ -355,6 +355,14 @@ def test_rviz_config_follows_the_body(tmp_path, capsys):
     assert rviz_config.run(parser.parse_args(['--template', str(missing), '--out',
                                               str(out)])) == 2
     assert capsys.readouterr() == ('', f'rviz-config: error: --template {missing}: not found\n')
+    for text, complaint in [('Displays: [a, : b\n', 'not YAML: line 1: '),
+                            ('- just a list\n', "not an RViz config: no 'Visualization Manager'"),
+                            ('Visualization Manager: {Displays: [1, x]}\n', 'no rviz_default')]:
+        bad.write_text(text)
+        assert rviz_config.run(parser.parse_args(['--template', str(bad), '--out',
+                                                  str(out)])) == 2
+        assert capsys.readouterr().err.startswith(
+            f'rviz-config: error: --template {bad}: {complaint}')
 
 
 @pytest.mark.parametrize('body_id', ['-1', 'x'])

@@ -43,13 +43,22 @@ def rviz_config_for_body(template: str, body_id: int) -> str:
     """
     Return the RViz config ``template`` (YAML text) with every RobotModel following a body.
 
-    Raises ValueError when the template holds no RobotModel display.
+    Raises ValueError when the template is not YAML, not an RViz config, or holds no RobotModel
+    display.
     """
     import yaml
 
-    document = yaml.safe_load(template)
-    displays = (document or {}).get('Visualization Manager', {}).get('Displays') or []
-    models = [d for d in displays if d.get('Class') == ROBOT_MODEL_CLASS]
+    try:
+        document = yaml.safe_load(template)
+    except yaml.YAMLError as error:
+        mark = getattr(error, 'problem_mark', None)
+        where = f'line {mark.line + 1}: ' if mark is not None else ''
+        raise ValueError(f'not YAML: {where}{getattr(error, "problem", None) or error}') from None
+    manager = document.get('Visualization Manager') if isinstance(document, dict) else None
+    if not isinstance(manager, dict):
+        raise ValueError("not an RViz config: no 'Visualization Manager' mapping")
+    displays = manager.get('Displays') or []
+    models = [d for d in displays if isinstance(d, dict) and d.get('Class') == ROBOT_MODEL_CLASS]
     if not models:
         raise ValueError(f'no {ROBOT_MODEL_CLASS} display in the RViz config')
     for model in models:
