@@ -178,3 +178,14 @@ def test_the_suite_skips_an_entry_whose_protocol_evaluate_refuses(tmp_path, caps
     with pytest.raises(EntrySkipped, match='kfold3 exited with status 2'):
         evaluate(tmp_path, 'kfold3', tmp_path / 'r.json')
     assert "got 'kfold3'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('command, option', [
+    ('corpus OUT', '--seed'), ('demo', '--seed'), ('bag TAKE OUT', '--seed'),
+    ('bench', '--seed'), ('train DATA', '--seed'), ('evaluate DATA', '--sensor-seed')])
+def test_a_negative_seed_is_a_usage_error_naming_the_option(capsys, command, option):
+    # numpy refuses negative seeds: caught by argparse, before any work, not deep in a stage.
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(command.split() + [option, '-1'])
+    assert stopped.value.code == 2
+    assert f"argument {option}: expected an integer >= 0, got '-1'" in capsys.readouterr().err

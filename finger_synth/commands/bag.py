@@ -16,7 +16,7 @@
 
 from pathlib import Path
 
-from finger_synth.commands.outputs import fail, prepare_outputs
+from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs
 
 # Heavy modules are imported in run(), so that ``--help`` stays fast.
 STORAGES = ('mcap', 'sqlite3')
@@ -38,7 +38,7 @@ def add_arguments(parser):
     parser.add_argument('--mapping', default=None,
                         help="skeleton mapping: preset ('vicon', 'mixamo') or YAML file "
                              '(default: detect)')
-    parser.add_argument('--seed', type=int, default=0,
+    parser.add_argument('--seed', type=int_at_least(0), default=0,
                         help='seed of the simulated sensor noise (default 0)')
     parser.add_argument('--no-noise', action='store_true',
                         help='a perfect sensor: no noise, no dropouts')

@@ -21,7 +21,8 @@
 import os
 import tempfile
 
-from finger_synth.commands.outputs import fail, positive_int, prepare_outputs, write_json
+from finger_synth.commands.outputs import (fail, int_at_least, positive_int, prepare_outputs,
+                                           write_json)
 
 HELP = ('measure per-frame filter cost against number of segments (paper table 2), or with '
         '--train the training time and memory')
@@ -83,7 +84,7 @@ def add_arguments(parser):
     parser.add_argument('--workers', type=positive_int, default=None,
                         help='with --train: training processes (default: train_workers '
                              'decides, 2 from 30,000 frames)')
-    parser.add_argument('--seed', type=int, default=0,
+    parser.add_argument('--seed', type=int_at_least(0), default=0,
                         help='seed of the synthetic model and input stream, or with --train '
                              'of the take augmentation (default %(default)s)')
     parser.add_argument('--report', metavar='BENCH.json',

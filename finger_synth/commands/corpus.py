@@ -17,7 +17,7 @@
 import sys
 import time
 
-from finger_synth.commands.outputs import fail, prepare_outputs
+from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs
 
 HELP = 'write a synthetic labelled gesture corpus (BVH takes + labels.csv)'
 
@@ -26,7 +26,7 @@ def add_arguments(parser):
     """Add the corpus options to ``parser``."""
     parser.add_argument('--out', required=True, metavar='DIR',
                         help='output folder (created; same-named files are overwritten)')
-    parser.add_argument('--seed', type=int, default=0,
+    parser.add_argument('--seed', type=int_at_least(0), default=0,
                         help='corpus seed: the same seed writes identical files (default 0)')
     parser.add_argument('--style', choices=('joerg', 'solo'), default='joerg',
                         help="'joerg' (default): the 8 classes of Joerg et al., Vicon names, "

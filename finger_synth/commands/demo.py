@@ -18,7 +18,7 @@ import os
 from pathlib import Path
 import sys
 
-from finger_synth.commands.outputs import fail, prepare_outputs
+from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs
 
 HELP = ('generate the corpus, train, play a held-out take through the ROS graph, and write '
         'a bag, an animation, plots and a summary')
@@ -31,7 +31,7 @@ def add_arguments(parser):
                              'are replaced')
     parser.add_argument('--hold-out', default='rep01',
                         help='corpus take kept out of training and played (default: rep01)')
-    parser.add_argument('--seed', type=int, default=0, help='corpus and sensor seed')
+    parser.add_argument('--seed', type=int_at_least(0), default=0, help='corpus and sensor seed')
     parser.add_argument('--quick', action='store_true',
                         help='reduced run for tests: 3 takes, 12 s of the held-out take')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap',

@@ -19,7 +19,7 @@ import os
 from pathlib import Path
 import sys
 
-from finger_synth.commands.outputs import fail, prepare_outputs, write_json
+from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs, write_json
 
 HELP = ('cross-validate the paper variant and baselines (leave one take out, k folds or '
         'blocks of takes): rates, finger error, smoothness (REPORT.json)')
@@ -44,7 +44,7 @@ def add_arguments(parser):
                         help='joint mapping of the takes (default: detect a preset)')
     parser.add_argument('--hands', choices=('left', 'right', 'both'), default='both',
                         help='which hands to train and score (default %(default)s)')
-    parser.add_argument('--sensor-seed', type=int, default=0,
+    parser.add_argument('--sensor-seed', type=int_at_least(0), default=0,
                         help='base seed of the simulated sensor (take i uses seed + i)')
     parser.add_argument('--sensor-noise', choices=('kinect', 'none'), default='kinect',
                         help="simulated sensor: 'kinect' (SensorNoise defaults: jitter, drift, "

@@ -17,7 +17,7 @@
 import json
 import re
 
-from finger_synth.commands.outputs import fail, positive_int, prepare_outputs
+from finger_synth.commands.outputs import fail, int_at_least, positive_int, prepare_outputs
 
 HELP = 'train a finger model from BVH takes (segments, clusters, hierarchical HMM)'
 
@@ -47,7 +47,8 @@ def add_arguments(parser):
                              "default 'own'")
     parser.add_argument('--scale', type=float, default=None,
                         help='BVH units to metres (default: 1, or 0.01 for centimetre files)')
-    parser.add_argument('--seed', type=int, default=None, help='k-means seed (default 0)')
+    parser.add_argument('--seed', type=int_at_least(0), default=None,
+                        help='k-means seed (default 0)')
     parser.add_argument('--params', default=None, metavar='JSON',
                         help='JSON file of training parameters (TrainingParams fields); the '
                              'options above override it')
