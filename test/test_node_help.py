@@ -28,7 +28,8 @@ import subprocess
 import sys
 
 from finger_synth.nodes import finger_synth_node, joint_state_recorder, kinect_bridge
-from finger_synth.nodes.command_line import help_requested
+from finger_synth.nodes.command_line import help_requested, parameter_table
+from finger_synth.nodes.replay import PARAMETERS as REPLAY_PARAMETERS
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -51,6 +52,12 @@ def test_help_prints_the_parameters_and_starts_nothing(module, tmp_path):
     for name, (default, description) in NODES[module].items():
         row = next(line for line in lines if line.split()[:1] == [name])
         assert row.endswith(description) and repr(default) in row
+
+
+def test_a_string_array_placeholder_is_shown_as_the_empty_list_it_stands_for():
+    rows = {line.split()[0]: line for line in parameter_table(REPLAY_PARAMETERS).splitlines()}
+    assert rows['topics'].split()[1] == '[]'
+    assert rows['bag'].split()[1] == "''" and rows['rate'].split()[1] == '1.0'
 
 
 def test_help_counts_only_before_ros_args():

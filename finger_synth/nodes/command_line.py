@@ -61,7 +61,10 @@ def parameter_table(parameters: dict) -> str:
     One line per parameter: its name, default (Python literal) and description.
     """
     width = max(len(name) for name in parameters)
-    shown = {name: repr(default) for name, (default, _) in parameters.items()}
+    # A string array is declared as [''] because rclpy cannot infer the type of an empty
+    # list; the user sees the empty list it stands for.
+    shown = {name: '[]' if default == [''] else repr(default)
+             for name, (default, _) in parameters.items()}
     # A long default (a package:// path) overruns its column rather than widening every line.
     column = min(24, max(len(text) for text in shown.values()))
     return '\n'.join(f'  {name:<{width}}  {shown[name]:<{column}}  {description}'
