@@ -39,6 +39,7 @@ from finger_synth.nodes.runtime import StartupError  # noqa: E402
 from finger_synth.nodes.tf_cdr import (ns_to_stamp, stamp_to_ns,  # noqa: E402
                                        transforms_from_message)
 from geometry_msgs.msg import TransformStamped  # noqa: E402
+from rclpy.exceptions import InvalidHandle  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -115,6 +116,25 @@ def test_start_up_errors_say_what_is_wrong(context, model_file, overrides, messa
         overrides = overrides + [Parameter('model_path', value=str(model_file))]
     with pytest.raises(StartupError, match=message):
         FingerSynthNode(context=context, parameter_overrides=overrides)
+
+
+def test_a_node_that_cannot_start_is_destroyed_with_what_it_had_made(context, model_file):
+    made = []
+
+    class Watched(FingerSynthNode):
+        def __init__(self, **kwargs):
+            made.append(self)
+            super().__init__(**kwargs)
+
+    with pytest.raises(StartupError, match='status_rate must be >= 0'):
+        Watched(context=context, parameter_overrides=[
+            Parameter('model_path', value=str(model_file)),
+            Parameter('status_rate', value=-1.0)])
+    # It had its parameter-event and rosout publishers; no caller holds it to destroy it.
+    (node,) = made
+    assert list(node.publishers) == [] and list(node.subscriptions) == []
+    with pytest.raises(InvalidHandle):
+        node.get_name()
 
 
 def test_stamps_and_transforms_convert_exactly():

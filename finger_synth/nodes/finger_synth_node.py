@@ -37,7 +37,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from finger_synth.nodes.due_timer import DueTimer
 from finger_synth.nodes.finger_messages import BodyOutputs, status_message
 from finger_synth.nodes.parameters import declare_parameters, resolve_package_uri
-from finger_synth.nodes.runtime import fastest_executor, run_node, spin_until, StartupError
+from finger_synth.nodes.runtime import (destroyed_on_failure, fastest_executor, run_node,
+                                        spin_until, StartupError)
 from finger_synth.nodes.tf_cdr import read_tf
 from finger_synth.nodes.tf_qos import JOINT_STATE_QOS, TF_QOS
 from finger_synth.sensor.throttle import LogThrottle
@@ -60,40 +61,39 @@ class FingerSynthNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        values = declare_parameters(self, PARAMETERS)
-        try:
-            urdf = resolve_package_uri(values['urdf_path'])
-            self.synthesizer, note = synthesizer_from_parameters(values, urdf)
-        except SetupError as error:
-            raise StartupError(str(error)) from None
-        except ValueError as error:
-            raise StartupError(f'bad parameter: {error}') from None
-        if note:
-            self.get_logger().warning(note)
-        self.sensor_frame = values['sensor_frame']
-        self.prefix = values['frame_prefix']
-        self.output_topic = values['output_topic']
-        self.per_body_topics = bool(values['per_body_topics'])
-        self._throttle = LogThrottle(values['warn_period'], self.get_logger().warning)
-        self._bag = self._open_bag(values['record_bag'])
-        self._publisher = self.create_publisher(JointState, self.output_topic, JOINT_STATE_QOS)
-        self._bodies = BodyOutputs(self, self.output_topic, JOINT_STATE_QOS, self.prefix)
-        self._status = self.create_publisher(DiagnosticArray, values['status_topic'], 10)
-        try:
-            self._status_due = StatusThrottle(values['status_rate'])
-        except ValueError as error:
-            raise StartupError(f'bad parameter: {error}') from None
-        # Raw: the bytes are read by tf_cdr, ten times faster than rclpy's deserialisation.
-        self.create_subscription(TFMessage, '/tf', self._on_tf, TF_QOS, raw=True)
-        # Healthy bodies cost the timer no wake-ups: it fires when tick has work.
-        self._fallback_ns = int(round(1e9 / values['fallback_rate']))
-        self._timer = DueTimer(self, self._on_timer)
-        self.published = 0
-        shares = ', '.join(f'{side} {share:.2f} ({how})' for side, (share, how)
-                           in self.synthesizer.readout_shares().items())
-        self.get_logger().info(
-            f"model {values['model_path']} (ridge share {shares}); listening to /tf under "
-            f"'{self.sensor_frame}', publishing {self.output_topic}")
+        self._bag = None  # destroy_node closes it, also when set-up fails
+        with destroyed_on_failure(self):
+            values = declare_parameters(self, PARAMETERS)
+            try:
+                urdf = resolve_package_uri(values['urdf_path'])
+                self.synthesizer, note = synthesizer_from_parameters(values, urdf)
+                self._status_due = StatusThrottle(values['status_rate'])
+            except SetupError as error:
+                raise StartupError(str(error)) from None
+            except ValueError as error:
+                raise StartupError(f'bad parameter: {error}') from None
+            if note:
+                self.get_logger().warning(note)
+            self.sensor_frame = values['sensor_frame']
+            self.prefix = values['frame_prefix']
+            self.output_topic = values['output_topic']
+            self.per_body_topics = bool(values['per_body_topics'])
+            self._throttle = LogThrottle(values['warn_period'], self.get_logger().warning)
+            self._bag = self._open_bag(values['record_bag'])
+            self._publisher = self.create_publisher(JointState, self.output_topic, JOINT_STATE_QOS)
+            self._bodies = BodyOutputs(self, self.output_topic, JOINT_STATE_QOS, self.prefix)
+            self._status = self.create_publisher(DiagnosticArray, values['status_topic'], 10)
+            # Raw: the bytes are read by tf_cdr, ten times faster than rclpy's deserialisation.
+            self.create_subscription(TFMessage, '/tf', self._on_tf, TF_QOS, raw=True)
+            # Healthy bodies cost the timer no wake-ups: it fires when tick has work.
+            self._fallback_ns = int(round(1e9 / values['fallback_rate']))
+            self._timer = DueTimer(self, self._on_timer)
+            self.published = 0
+            shares = ', '.join(f'{side} {share:.2f} ({how})' for side, (share, how)
+                               in self.synthesizer.readout_shares().items())
+            self.get_logger().info(
+                f"model {values['model_path']} (ridge share {shares}); listening to /tf under "
+                f"'{self.sensor_frame}', publishing {self.output_topic}")
 
     # -- set-up ---------------------------------------------------------------------------
     def _open_bag(self, path):

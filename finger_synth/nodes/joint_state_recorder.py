@@ -24,7 +24,7 @@ writes them to a rosbag2 directory through :class:`finger_synth.bags.writer.BagR
 import sys
 
 from finger_synth.nodes.parameters import declare_parameters
-from finger_synth.nodes.runtime import run_node, spin_until, StartupError
+from finger_synth.nodes.runtime import destroyed_on_failure, run_node, spin_until, StartupError
 from finger_synth.synthesis.recording import JointStateLog, JointStateRecord
 import numpy as np
 from rclpy.node import Node
@@ -52,28 +52,29 @@ class JointStateRecorder(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        value = declare_parameters(self, PARAMETERS)
-        self.topic = value['topic']
-        self.max_messages = int(value['max_messages'])
-        if self.max_messages < 0:
-            raise StartupError(f'parameter max_messages: expected 0 (no limit) or more, got '
-                               f'{self.max_messages}')
-        try:
-            self.log = JointStateLog(value['output'])
-        except OSError as error:
-            raise StartupError(f"output {value['output']!r}: {error}") from None
-        self.bag = None
-        if value['record_bag']:
+        self.log = self.bag = None  # destroy_node closes them, also when set-up fails
+        with destroyed_on_failure(self):
+            value = declare_parameters(self, PARAMETERS)
+            self.topic = value['topic']
+            self.max_messages = int(value['max_messages'])
+            if self.max_messages < 0:
+                raise StartupError(f'parameter max_messages: expected 0 (no limit) or more, got '
+                                   f'{self.max_messages}')
             try:
-                from finger_synth.bags.writer import BagRecorder
-                self.bag = BagRecorder(value['record_bag'])
-            except (ImportError, OSError, ValueError) as error:
-                self.log.close()
-                raise StartupError(f"record_bag {value['record_bag']!r}: {error}") from None
-        self.done = False
-        self.create_subscription(JointState, self.topic, self._on_state, RECORD_QOS)
-        self.get_logger().info(f'recording {self.topic} to {self.log.path}'
-                               + (f' and {self.bag.path}' if self.bag else ''))
+                self.log = JointStateLog(value['output'])
+            except OSError as error:
+                raise StartupError(f"output {value['output']!r}: {error}") from None
+            self.bag = None
+            if value['record_bag']:
+                try:
+                    from finger_synth.bags.writer import BagRecorder
+                    self.bag = BagRecorder(value['record_bag'])
+                except (ImportError, OSError, ValueError) as error:
+                    raise StartupError(f"record_bag {value['record_bag']!r}: {error}") from None
+            self.done = False
+            self.create_subscription(JointState, self.topic, self._on_state, RECORD_QOS)
+            self.get_logger().info(f'recording {self.topic} to {self.log.path}'
+                                   + (f' and {self.bag.path}' if self.bag else ''))
 
     def _on_state(self, msg: JointState):
         if self.done:
@@ -98,7 +99,8 @@ class JointStateRecorder(Node):
 
     def close(self):
         """Close the log and the bag (idempotent)."""
-        self.log.close()
+        if self.log is not None:
+            self.log.close()
         if self.bag is not None:
             self.bag.close()
             self.bag = None
@@ -106,7 +108,8 @@ class JointStateRecorder(Node):
     def destroy_node(self):
         """Close the log and the bag, say how many messages they hold, destroy the node."""
         self.close()
-        self.get_logger().info(f'{self.log.count} messages recorded')
+        if self.log is not None:
+            self.get_logger().info(f'{self.log.count} messages recorded')
         return super().destroy_node()
 
 

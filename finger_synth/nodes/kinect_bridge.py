@@ -50,7 +50,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from finger_synth.corpus.generator import take_provider
 from finger_synth.nodes.parameters import declare_parameters
-from finger_synth.nodes.runtime import run_node, StartupError
+from finger_synth.nodes.runtime import destroyed_on_failure, run_node, StartupError
 from finger_synth.nodes.skeleton_messages import SkeletonMessages, transform_msg
 from finger_synth.nodes.tf_qos import TF_QOS, TF_STATIC_QOS
 from finger_synth.sensor.tf_layout import hand_mount_transforms, mount_transform
@@ -69,47 +69,46 @@ from visualization_msgs.msg import Marker, MarkerArray
 NODE_NAME = 'kinect_bridge'
 
 
-def _time_msg(seconds: float):
-    return Time(nanoseconds=int(round(seconds * 1e9))).to_msg()
-
-
 class KinectBridge(Node):
     """Skeleton source in, TF, tracking state and markers out; see the module docstring."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self.values = v = declare_parameters(self, PARAMETERS)
-        self.sensor_frame = v['sensor_frame']
-        self.prefix = v['frame_prefix']
-        self.throttle = LogThrottle(v['warn_period'], self.get_logger().warning)
-        self.frames_published = 0
-        # Cached messages per body, freed when the registry forgets the body.
-        self.messages = SkeletonMessages(self.sensor_frame, self.prefix)
-        self.bodies = BodyRegistry()
-        self._marker_gate = RateGate(v['marker_rate'])
-        self._tf = self.create_publisher(TFMessage, '/tf', TF_QOS)
-        self._tf_static = self.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
-        self._tracking = self.create_publisher(DiagnosticArray, v['tracking_topic'], 10)
-        self._markers = (self.create_publisher(MarkerArray, v['marker_topic'], 10)
-                         if v['publish_markers'] else None)
-        try:
-            # Sources throttle their own reports; they log straight to this node's logger.
-            self.source = start_source(v, self.get_logger().warning, provide_take=take_provider)
-        except SourceError as error:
-            raise StartupError(str(error)) from None
-        self.stamper = FrameStamper(v['time_mode'], self.source.time_base,
-                                    v['max_clock_offset'])
-        self._publish_static()
-        if v['source'] == 'azure_kinect':
-            self.create_subscription(MarkerArray, v['azure_topic'], self._on_azure,
-                                     qos_profile_sensor_data)
-        else:
-            self.create_timer(poll_period(self.source, v['source']), self._on_timer)
-        where, exposed = listening_address(self.source, v['source'])
-        if exposed:
-            self.get_logger().warning(f'listening{where}: reachable from the network')
-        self.get_logger().info(f"source '{v['source']}'{where}; publishing /tf under "
-                               f"'{self.sensor_frame}'")
+        self.source = None  # destroy_node closes it, also when set-up fails
+        with destroyed_on_failure(self):
+            self.values = v = declare_parameters(self, PARAMETERS)
+            self.sensor_frame = v['sensor_frame']
+            self.prefix = v['frame_prefix']
+            self.throttle = LogThrottle(v['warn_period'], self.get_logger().warning)
+            self.frames_published = 0
+            # Cached messages per body, freed when the registry forgets the body.
+            self.messages = SkeletonMessages(self.sensor_frame, self.prefix)
+            self.bodies = BodyRegistry()
+            self._marker_gate = RateGate(v['marker_rate'])
+            self._tf = self.create_publisher(TFMessage, '/tf', TF_QOS)
+            self._tf_static = self.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
+            self._tracking = self.create_publisher(DiagnosticArray, v['tracking_topic'], 10)
+            self._markers = (self.create_publisher(MarkerArray, v['marker_topic'], 10)
+                             if v['publish_markers'] else None)
+            try:
+                # Sources throttle their own reports; they log straight to this node's logger.
+                self.source = start_source(v, self.get_logger().warning,
+                                           provide_take=take_provider)
+            except SourceError as error:
+                raise StartupError(str(error)) from None
+            self.stamper = FrameStamper(v['time_mode'], self.source.time_base,
+                                        v['max_clock_offset'])
+            self._publish_static()
+            if v['source'] == 'azure_kinect':
+                self.create_subscription(MarkerArray, v['azure_topic'], self._on_azure,
+                                         qos_profile_sensor_data)
+            else:
+                self.create_timer(poll_period(self.source, v['source']), self._on_timer)
+            where, exposed = listening_address(self.source, v['source'])
+            if exposed:
+                self.get_logger().warning(f'listening{where}: reachable from the network')
+            self.get_logger().info(f"source '{v['source']}'{where}; publishing /tf under "
+                                   f"'{self.sensor_frame}'")
 
     @property
     def dropped(self) -> int:
@@ -155,7 +154,7 @@ class KinectBridge(Node):
         due = self._markers is not None and self._marker_gate.due(now)
         markers = MarkerArray() if due else None
         for sensor_time, bodies in group_by_time(frames, self.values['max_bodies']):
-            stamp = _time_msg(self.stamper.stamp(sensor_time, now))
+            stamp = Time(nanoseconds=round(self.stamper.stamp(sensor_time, now) * 1e9)).to_msg()
             transforms, tracking = [], []
             for frame in bodies:
                 for evicted in self.bodies.seen(frame.body_id, now):
@@ -187,7 +186,8 @@ class KinectBridge(Node):
 
     def destroy_node(self):
         """Close the source, then the node."""
-        self.source.close()
+        if self.source is not None:
+            self.source.close()
         return super().destroy_node()
 
 

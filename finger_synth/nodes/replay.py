@@ -35,7 +35,7 @@ from finger_synth.bags.playback import offered_qos, PlaybackPlan
 from finger_synth.bags.reader import bag_info, BagError, read_bag
 from finger_synth.nodes.command_line import own_arguments, parameter_table
 from finger_synth.nodes.parameters import declare_parameters
-from finger_synth.nodes.runtime import run_node, StartupError
+from finger_synth.nodes.runtime import destroyed_on_failure, run_node, StartupError
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -78,43 +78,43 @@ class ReplayNode(Node):
 
     def __init__(self, parameter_overrides=None):
         super().__init__('replay', parameter_overrides=parameter_overrides or [])
-        value = declare_parameters(self, PARAMETERS, read_only=False)
-        if not value['bag']:
-            raise StartupError('no bag given (positional argument or -p bag:=DIR)')
-        topics = [t for t in value['topics'] if t] or None
-        try:
-            self.info = bag_info(value['bag'])
-            unknown = sorted(set(topics or ()) - set(self.info.topics))
-            if unknown:
-                raise StartupError(f'{value["bag"]}: no topic {", ".join(unknown)} in the bag; '
-                                   f'it has {", ".join(sorted(self.info.topics))}')
-            messages = list(read_bag(value['bag'], topics))
-            self.plan = PlaybackPlan(
-                messages, rate=value['rate'], start_offset=value['start_offset'],
-                loop=value['loop'], clock_rate=value['clock_rate'], clock=value['clock'])
-        except (BagError, ValueError) as error:
-            raise StartupError(str(error)) from None
-        self.delay = float(value['delay'])
-        self.wait_for_subscribers = float(value['wait_for_subscribers'])
-        self._topic_publishers = {}
-        for summary in self.info.topics.values():
-            if topics is not None and summary.name not in topics:
-                continue
-            self._topic_publishers[summary.name] = self.create_publisher(
-                message_class(summary.msgtype), summary.name,
-                qos_profile(offered_qos(summary.qos, self.plan.latched_count(summary.name))))
-        # /clock as ros2 bag play offers it: reliable, volatile, small depth.
-        self._clock = self.create_publisher(Clock, '/clock', 10) if value['clock'] else None
-        self.published = 0
-        self.get_logger().info(
-            f'{value["bag"]}: {len(messages)} messages on {len(self._topic_publishers)} topics, '
-            f'{self.plan.duration_s:.1f} s per pass at rate {self.plan.rate:g}'
-            + (', looping' if self.plan.loop else ''))
+        with destroyed_on_failure(self):
+            value = declare_parameters(self, PARAMETERS, read_only=False)
+            if not value['bag']:
+                raise StartupError('no bag given (positional argument or -p bag:=DIR)')
+            topics = [t for t in value['topics'] if t] or None
+            try:
+                self.info = bag_info(value['bag'])
+                unknown = sorted(set(topics or ()) - set(self.info.topics))
+                if unknown:
+                    raise StartupError(f'{value["bag"]}: no topic {", ".join(unknown)} in the '
+                                       f'bag; it has {", ".join(sorted(self.info.topics))}')
+                messages = list(read_bag(value['bag'], topics))
+                self.plan = PlaybackPlan(
+                    messages, rate=value['rate'], start_offset=value['start_offset'],
+                    loop=value['loop'], clock_rate=value['clock_rate'], clock=value['clock'])
+            except (BagError, ValueError) as error:
+                raise StartupError(str(error)) from None
+            self.delay = float(value['delay'])
+            self.wait_for_subscribers = float(value['wait_for_subscribers'])
+            self._topic_publishers = {}
+            for summary in self.info.topics.values():
+                if topics is not None and summary.name not in topics:
+                    continue
+                self._topic_publishers[summary.name] = self.create_publisher(
+                    message_class(summary.msgtype), summary.name,
+                    qos_profile(offered_qos(summary.qos, self.plan.latched_count(summary.name))))
+            # /clock as ros2 bag play offers it: reliable, volatile, small depth.
+            self._clock = self.create_publisher(Clock, '/clock', 10) if value['clock'] else None
+            self.published = 0
+            self.get_logger().info(
+                f'{value["bag"]}: {len(messages)} messages on {len(self._topic_publishers)} '
+                f'topics, {self.plan.duration_s:.1f} s per pass at rate {self.plan.rate:g}'
+                + (', looping' if self.plan.loop else ''))
 
     def _publish_clock(self, bag_ns):
         message = Clock()
-        message.clock.sec = bag_ns // 1_000_000_000
-        message.clock.nanosec = bag_ns % 1_000_000_000
+        message.clock.sec, message.clock.nanosec = divmod(bag_ns, 1_000_000_000)
         self._clock.publish(message)
 
     def _wait_for_subscribers(self, stop):

@@ -47,6 +47,23 @@ class StartupError(RuntimeError):
     """A node cannot start (bad parameter, model file, bag, source); the message says why."""
 
 
+@contextlib.contextmanager
+def destroyed_on_failure(node):
+    """
+    Destroy ``node`` when the block raises, then let the error go on.
+
+    For the body of a node's constructor: a node whose constructor raised is never returned,
+    so no caller could destroy it, and its subscriptions, publishers, timers and an open
+    source's socket would stay alive in the process (a test, a composed launch) until it ends.
+    ``destroy_node`` must therefore cope with a node built only in part.
+    """
+    try:
+        yield
+    except BaseException:
+        node.destroy_node()
+        raise
+
+
 class _Stopped(BaseException):
     """A stop signal arrived during start-up (a BaseException, as KeyboardInterrupt is)."""
 
