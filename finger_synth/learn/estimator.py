@@ -71,6 +71,7 @@ takes the share training learned for the model (:mod:`~finger_synth.learn.readou
 
 import math
 
+from finger_synth.learn.decision_ties import first_maximum
 from finger_synth.learn.estimator_output import BatchOutput, EstimatorOutput
 from finger_synth.learn.hhmm import N_PHASES
 from finger_synth.learn.readout import CriticalFollower, pooled_regression, SwitchSmoother
@@ -343,11 +344,11 @@ class FingerEstimator:
                                              minlength=model.n_submodels_)
         phase_score, submodel_score = self._decision_scores(phase_posterior,
                                                             submodel_posterior, valid)
-        phase = int(phase_score.argmax())
+        phase = int(first_maximum(phase_score))
         candidates = self._phase_submodels[phase]
         if candidates.size == 0:
             candidates = self._all_submodels
-        original_submodel = int(candidates[submodel_score[candidates].argmax()])
+        original_submodel = int(candidates[first_maximum(submodel_score[candidates])])
         submodel = int(self._submodel_rank[original_submodel])
         first = int(model.submodel_start_[submodel])
         stop = first + int(model.submodel_length_[submodel])

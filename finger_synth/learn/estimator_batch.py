@@ -35,6 +35,7 @@ This module is the estimator's companion: it reads and sets the estimator's recu
 ``_smoother``, ``_follower``, ``_ridge``, or ``_shape_output`` whole) as ``filter`` does.
 """
 
+from finger_synth.learn.decision_ties import first_maximum
 from finger_synth.learn.estimator import prune_mask
 from finger_synth.learn.estimator_output import EstimatorOutput
 from finger_synth.learn.readout import follow_many
@@ -220,10 +221,9 @@ def _decisions(estimators, model, alpha):
                   for e, p, s in zip(estimators, phase_posterior, submodel_posterior)]
         phase_score = np.array([p for p, _ in scores])
         submodel_score = np.array([s for _, s in scores])
-    phase = phase_score.argmax(axis=1)
-    # The first maximum among the phase's candidates, as argmax over them in index order.
-    original = np.where(first._phase_candidates[phase], submodel_score,
-                        -np.inf).argmax(axis=1)
+    phase = first_maximum(phase_score)
+    # The first maximum among the phase's candidates, as the hand's filter takes it.
+    original = first_maximum(np.where(first._phase_candidates[phase], submodel_score, -np.inf))
     submodel = first._submodel_rank[original]
     rows = np.arange(len(alpha))
     own_total = sorted_posterior[rows, submodel]
