@@ -21,6 +21,8 @@ same mass by construction (the start distribution after a restart, a symmetric m
 plain ``argmax`` would pick whichever rounding favoured; here both pick the first.
 """
 
+import math
+
 import numpy as np
 
 # Scores within this share of the largest one tie; far above rounding (1e-16), far below any
@@ -39,10 +41,18 @@ def first_maximum(scores):
 
     Returns
     -------
-    (...) int indices (an int array of shape () for 1-D input).
+    (...) int indices (an int for 1-D input).
 
     """
     scores = np.asarray(scores, dtype=float)
+    if scores.ndim == 1:
+        # A hand's filter, every frame: argmax first, then only the scores before it can tie.
+        best = int(scores.argmax())
+        top = scores[best]
+        if best == 0 or not math.isfinite(top):
+            return best
+        earlier = scores[:best] >= top - TIE * abs(top)
+        return int(earlier.argmax()) if earlier.any() else best
     top = scores.max(axis=-1, keepdims=True)
     finite = np.isfinite(top)
     threshold = np.where(finite, top - TIE * np.abs(np.where(finite, top, 0.0)), top)
