@@ -33,4 +33,6 @@ def test_a_tie_within_rounding_goes_to_the_first_and_a_real_lead_wins():
 def test_log_scores_and_candidates_left_out():
     assert first_maximum([-np.inf, -3.0, -3.0 * (1 + 1e-13), -2.0]) == 3
     assert first_maximum([-np.inf, -3.0 * (1 + 1e-13), -3.0, -np.inf]) == 1
-    np.testing.assert_array_equal(first_maximum([[-np.inf, -np.inf], [np.inf, 1.0]]), [0, 0])
+    with np.errstate(invalid='ignore'):
+        np.testing.assert_array_equal(
+            first_maximum([[-np.inf, -np.inf], [1.0, np.inf], [-1.0, -1.0 - 1e-13]]), [0, 1, 0])

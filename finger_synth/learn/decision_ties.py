@@ -54,6 +54,6 @@ def first_maximum(scores):
         earlier = scores[:best] >= top - TIE * abs(top)
         return int(earlier.argmax()) if earlier.any() else best
     top = scores.max(axis=-1, keepdims=True)
-    finite = np.isfinite(top)
-    threshold = np.where(finite, top - TIE * np.abs(np.where(finite, top, 0.0)), top)
+    # A +inf top makes NaN here (inf - inf), which fmin passes over for the top itself.
+    threshold = np.fmin(top - TIE * np.abs(top), top)
     return (scores >= threshold).argmax(axis=-1)
