@@ -74,3 +74,14 @@ def test_a_negative_max_messages_is_a_start_up_error(context):
     with pytest.raises(StartupError, match='max_messages: expected 0 .* got -3'):
         JointStateRecorder(context=context,
                            parameter_overrides=[Parameter('max_messages', value=-3)])
+
+
+def test_a_bag_that_exists_fails_the_start_before_the_output_is_truncated(context, tmp_path):
+    output = tmp_path / 'states.jsonl'
+    output.write_text('{"kept": true}\n')
+    (tmp_path / 'bag').mkdir()
+    with pytest.raises(StartupError, match='record_bag .*exists already'):
+        JointStateRecorder(context=context, parameter_overrides=[
+            Parameter('output', value=str(output)),
+            Parameter('record_bag', value=str(tmp_path / 'bag'))])
+    assert output.read_text() == '{"kept": true}\n'

@@ -60,17 +60,18 @@ class JointStateRecorder(Node):
             if self.max_messages < 0:
                 raise StartupError(f'parameter max_messages: expected 0 (no limit) or more, got '
                                    f'{self.max_messages}')
-            try:
-                self.log = JointStateLog(value['output'])
-            except OSError as error:
-                raise StartupError(f"output {value['output']!r}: {error}") from None
-            self.bag = None
+            # The bag first: it refuses an existing directory, whereas opening the log
+            # truncates its file, which a failed start must leave as it was.
             if value['record_bag']:
                 try:
                     from finger_synth.bags.writer import BagRecorder
                     self.bag = BagRecorder(value['record_bag'])
                 except (ImportError, OSError, ValueError) as error:
                     raise StartupError(f"record_bag {value['record_bag']!r}: {error}") from None
+            try:
+                self.log = JointStateLog(value['output'])
+            except OSError as error:
+                raise StartupError(f"output {value['output']!r}: {error}") from None
             self.done = False
             self.create_subscription(JointState, self.topic, self._on_state, RECORD_QOS)
             self.get_logger().info(f'recording {self.topic} to {self.log.path}'
