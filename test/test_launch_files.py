@@ -395,11 +395,17 @@ def test_bag_replay_plays_with_clock_and_every_node_uses_sim_time(player):
     if player == 'ros2':
         command = evaluate_text(chosen.get('cmd')).split()
         assert command[:4] == ['ros2', 'bag', 'play', '/tmp/bag'] and '--clock' in command
+        # --remap=RULE: as one word, argparse's nargs='+' cannot swallow a following argument.
+        remaps = [word.split('=', 1)[1] for word in command if word.startswith('--remap=')]
     else:
         assert chosen.get('exec') == 'replay'
         values = node_parameters(chosen, evaluate_text)
         assert values == {'bag': '/tmp/bag', 'rate': 1.0}
+        remaps = [f"{r.get('from')}:={r.get('to')}" for r in chosen.iter('remap')]
         assert replay.PARAMETERS['clock'][0] is True  # the replay node publishes /clock
+    # A bag holding the node's recorded output (the demo's) must not mix it with the live one.
+    output = finger_synth_node.PARAMETERS['output_topic'][0]
+    assert remaps == [f'{output}:={output}_recorded'], remaps
     for node in root.iter('node'):
         if node.get('exec') != 'replay':
             assert node_parameters(node, evaluate_text)['use_sim_time'] is True

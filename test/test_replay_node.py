@@ -199,6 +199,18 @@ def test_topics_without_tf_static_play_no_tf_static(bag, listener):
     assert listener.static == [] and listener.joints == []
 
 
+def test_a_remap_rule_moves_a_recorded_topic(bag, listener):
+    # What bag_replay.launch.xml does with a bag that holds the node's recorded output.
+    from sensor_msgs.msg import JointState
+    moved = []
+    listener.node.create_subscription(JointState, '/recorded_truth', moved.append, 100)
+    _play_to_the_end(bag, listener, '--rate', '4.0', '--ros-args', '-r',
+                     '/finger_joint_states_ground_truth:=/recorded_truth')
+    assert [j.position[0] for j in moved] == [float(i) for i in range(N_FRAMES)], \
+        listener.output
+    assert listener.joints == [] and len(listener.tf) == N_FRAMES
+
+
 def test_help_shows_the_bag_as_required_and_the_parameters():
     result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', '--help'],
                             env=dict(os.environ), capture_output=True, text=True, timeout=60)
