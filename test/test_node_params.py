@@ -229,6 +229,42 @@ def test_one_tf_message_in_one_joint_state_out_in_process(context, model_file):
         node.destroy_node()
 
 
+def test_on_sim_time_tf_before_the_first_clock_is_skipped_and_the_body_kept(
+        context, model_file):
+    from rosgraph_msgs.msg import Clock
+    node = FingerSynthNode(context=context, parameter_overrides=[
+        Parameter('model_path', value=str(model_file)), Parameter('use_sim_time', value=True)])
+    probe = rclpy.create_node('probe', context=context)
+    received = []
+    probe.create_subscription(JointState, '/finger_joint_states', received.append, 10)
+    tf = probe.create_publisher(TFMessage, '/tf', 100)
+    clock = probe.create_publisher(Clock, '/clock', 10)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    frames = waving_frames(4, seed=2, start_time=2000.0)
+    try:
+        assert spin_until(executor, lambda: tf.get_subscription_count() > 0
+                          and clock.get_subscription_count() > 0)
+        tf.publish(tf_message(frames[0]))
+        spin_until(executor, lambda: False, timeout=0.5)
+        assert received == [] and node.synthesizer.bodies == {}
+        for frame in frames[1:]:
+            stamp = Clock()
+            ns_to_stamp(int(frame.time * 1e9), stamp.clock)
+            clock.publish(stamp)
+            assert spin_until(executor, lambda: node.get_clock().now().nanoseconds > 0)
+            tf.publish(tf_message(frame))
+            assert spin_until(executor, lambda n=len(received): len(received) > n)
+        assert [stamp_to_ns(m.header.stamp) for m in received] == \
+            [int(f.time * 1e9) for f in frames[1:]]
+        assert list(node.synthesizer.bodies) == [frames[0].body_id]
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
+
+
 def write_right_hand_model(path):
     from finger_synth.learn.features import HandFeatureSpec
     from finger_synth.evaluation.synthetic import make_synthetic_hhmm

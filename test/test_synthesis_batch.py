@@ -81,7 +81,7 @@ def run(model, stream, layout):
     synth = FingerSynthesizer(model, SynthesisConfig(max_bodies=6, drop_timeout=1.0))
     results, notices = [], []
     for k, (messages, after) in enumerate(stream):
-        receive_ns = k * PERIOD_NS
+        receive_ns = (k + 1) * PERIOD_NS  # a node clock at 0 has not started
         batches = [sum(messages, [])] if layout == 'frame' else messages
         for transforms in batches + after:
             step = synth.process(transforms, receive_ns)
@@ -181,7 +181,7 @@ def test_each_result_is_delivered_before_the_next_body_runs(model):
 
         transforms = sum((message(frames[k], stamp_of(frames[k]))
                           for frames in bodies.values()), [])
-        step = synth.process(transforms, k * PERIOD_NS, deliver=deliver)
+        step = synth.process(transforms, (k + 1) * PERIOD_NS, deliver=deliver)
         assert [r.body_id for r in step.results] == [b for b, _ in seen] == list(ids)
         now = {r.body_id: r.hands['left'].fingers for r in step.results}
         for body_id, outputs in seen:

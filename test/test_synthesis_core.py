@@ -415,6 +415,21 @@ def test_lost_body_eases_then_is_dropped_and_comes_back_fresh(model):
     np.testing.assert_array_equal(np.array([r.positions for r in results]), expected)
 
 
+def test_a_clock_at_0_skips_input_and_the_body_starts_when_the_clock_runs(model):
+    # use_sim_time: the node's clock reads 0 until the first /clock; a bag's TF may come first.
+    frames = waving_frames(12, seed=15)
+    synth = FingerSynthesizer(model, SynthesisConfig(lost_timeout=0.2, drop_timeout=1.0))
+    early = synth.process(message(frames[0]), 0)
+    assert early.results == [] and [n.kind for n in early.notices] == [NoticeKind.NO_CLOCK]
+    assert 'use_sim_time' in early.notices[0].detail
+    assert synth.tick(0).notices == [] and synth.bodies == {}
+    # Once the clock runs, the body starts on its next frame and is not dropped at a tick.
+    results, notices = run(synth, frames[1:])
+    assert [n.kind for n in notices] == [NoticeKind.NEW_BODY] and len(results) == 11
+    assert synth.tick(stamp_of(frames[-1]) + 10_000_000).notices == []
+    assert list(synth.bodies) == [frames[0].body_id]
+
+
 def test_next_tick_is_when_tick_has_work_and_not_before(model):
     frames = waving_frames(10, seed=14)
     config = SynthesisConfig(lost_timeout=0.2, drop_timeout=0.5, incomplete_wait=0.05)

@@ -52,6 +52,7 @@ class NoticeKind(str, enum.Enum):
     DROPPED = 'dropped'
     TOO_MANY_BODIES = 'too_many_bodies'
     BAD_INPUT = 'bad_input'
+    NO_CLOCK = 'no_clock'
 
 
 class Notice(NamedTuple):

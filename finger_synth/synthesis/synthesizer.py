@@ -216,6 +216,13 @@ class FingerSynthesizer:
         it. The returned Step holds them all too.
         """
         step = Step(deliver=deliver)
+        if receive_ns <= 0:
+            # A ROS clock on simulated time reads 0 until its first /clock: a body first seen
+            # 'at 0' would be unseen for decades at the next tick, and dropped.
+            step.notices.append(Notice(NoticeKind.NO_CLOCK, -1, receive_ns,
+                                       'the node clock reads 0 (use_sim_time before the first '
+                                       '/clock?): TF skipped until it runs'))
+            return step
         try:
             frames = self.assembler.add(transforms, receive_ns)
         except ValueError as error:
@@ -239,6 +246,8 @@ class FingerSynthesizer:
         ``deliver`` as in :meth:`process`: called with each result as it is ready.
         """
         step = Step(deliver=deliver)
+        if now_ns <= 0:  # no clock yet (see process): nothing can have gone quiet
+            return step
         wait_ns = int(round(self.config.incomplete_wait * 1e9))
         for body_id, since in self.assembler.quiet_bodies(now_ns, wait_ns):
             try:
