@@ -14,7 +14,7 @@
 
 """The replay timing plan: rate, start offset, loop, /clock ticks and latched topics first."""
 
-from finger_synth.bags.playback import offered_qos, OfferedQos, PlaybackPlan
+from finger_synth.bags.playback import check_settings, offered_qos, OfferedQos, PlaybackPlan
 from finger_synth.bags.qos import make_qos
 from finger_synth.bags.reader import BagMessage
 import pytest
@@ -105,3 +105,23 @@ def test_latched_count_is_at_least_one():
                                               START + 4 * PERIOD, b't')])
     assert plan.latched_count('/tf_static') == 2
     assert plan.latched_count('/tf') == 1
+
+
+def test_settings_out_of_range_are_refused_naming_them():
+    for name, value in (('rate', 0.0), ('rate', -1.0), ('rate', float('nan')),
+                        ('start_offset', -0.5), ('clock_rate', -1.0), ('delay', -1.0),
+                        ('wait_for_subscribers', -2.0)):
+        with pytest.raises(ValueError, match=f'^{name} must be >'):
+            check_settings({name: value})
+    check_settings({'rate': 0.5, 'start_offset': 0.0, 'clock_rate': 0.0, 'delay': 0.0,
+                    'wait_for_subscribers': 0.0, 'bag': 'ignored'})
+
+
+def test_a_start_offset_at_or_past_the_last_message_is_refused():
+    end = START + 9 * PERIOD + 1  # as rosbags gives it: just after the last message
+    for offset in (100.0, 0.9):
+        with pytest.raises(ValueError, match=f'start_offset {offset:g} s is at or past the end '
+                                             'of the bag, which lasts 0.9 s'):
+            check_settings({'start_offset': offset}, START, end)
+    check_settings({'start_offset': 0.85}, START, end)
+    check_settings({'start_offset': 0.0}, START, START + 1)  # a bag of one message

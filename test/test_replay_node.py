@@ -193,6 +193,24 @@ def test_topics_the_bag_lacks_are_refused_naming_the_bag_topics(bag):
     assert ('/finger_joint_states_ground_truth, /tf, /tf_static' in fatal[0]), fatal[0]
 
 
+@pytest.mark.parametrize('options, fatal', [
+    (['--start-offset', '100'], 'start_offset 100 s is at or past the end of the bag, which '
+                                f'lasts {29 * PERIOD / 1e9:g} s'),
+    (['--start-offset', '-1'], 'start_offset must be >= 0 s, got -1'),
+    (['--rate', '-2'], 'rate must be > 0, got -2'),
+    (['--clock-rate', '-1'], 'clock_rate must be >= 0 Hz, got -1'),
+    (['--delay', '-1'], 'delay must be >= 0 s, got -1'),
+    (['--wait-for-subscribers', '-1'], 'wait_for_subscribers must be >= 0 s, got -1'),
+    (['--ros-args', '-p', 'delay:=-0.5'], 'delay must be >= 0 s, got -0.5'),
+])
+def test_settings_out_of_range_are_refused_at_start_up_naming_them(bag, options, fatal):
+    result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),
+                             *options], env=dict(os.environ), capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 1, result.stderr
+    assert [line.split(']: ', 1)[-1] for line in result.stderr.splitlines()] == [fatal]
+
+
 def test_topics_without_tf_static_play_no_tf_static(bag, listener):
     _play_to_the_end(bag, listener, '--rate', '2.0', '--topics', '/tf')
     assert len(listener.tf) == N_FRAMES, listener.output

@@ -33,6 +33,41 @@ import itertools
 
 LATCHED_TOPICS = ('/tf_static',)
 
+# Replay setting -> (accepts, what it must be). NaN fails every comparison, so it is refused.
+LIMITS = {
+    'rate': (lambda v: v > 0, '> 0'),
+    'start_offset': (lambda v: v >= 0, '>= 0 s'),
+    'clock_rate': (lambda v: v >= 0, '>= 0 Hz'),
+    'delay': (lambda v: v >= 0, '>= 0 s'),
+    'wait_for_subscribers': (lambda v: v >= 0, '>= 0 s'),
+}
+
+
+def check_settings(settings, bag_start_ns=None, bag_end_ns=None):
+    """
+    Raise ValueError naming the first replay setting out of range, before the bag is read.
+
+    Parameters
+    ----------
+    settings
+        ``{name: value}`` with any of the keys of :data:`LIMITS`.
+    bag_start_ns, bag_end_ns
+        the bag's first receive time and the time just after its last one (what
+        :func:`finger_synth.bags.reader.bag_info` gives): a ``start_offset`` that reaches the
+        last message is refused: it would play the latched topics and at most one message.
+
+    """
+    for name, (accepts, bound) in LIMITS.items():
+        if name in settings and not accepts(settings[name]):
+            raise ValueError(f'{name} must be {bound}, got {settings[name]:g}')
+    offset = settings.get('start_offset', 0.0)
+    if bag_end_ns is None or not offset > 0:
+        return
+    length_ns = bag_end_ns - 1 - bag_start_ns
+    if int(round(offset * 1e9)) >= length_ns:
+        raise ValueError(f'start_offset {offset:g} s is at or past the end of the bag, '
+                         f'which lasts {length_ns / 1e9:g} s')
+
 
 @dataclass
 class PlaybackEvent:
@@ -81,12 +116,7 @@ class PlaybackPlan:
 
     def __init__(self, messages, rate=1.0, start_offset=0.0, loop=False, clock_rate=100.0,
                  clock=True, latched_topics=LATCHED_TOPICS):
-        if not rate > 0:
-            raise ValueError(f'rate must be > 0, got {rate}')
-        if not start_offset >= 0:
-            raise ValueError(f'start_offset must be >= 0 s, got {start_offset}')
-        if not clock_rate >= 0:
-            raise ValueError(f'clock_rate must be >= 0 Hz, got {clock_rate}')
+        check_settings({'rate': rate, 'start_offset': start_offset, 'clock_rate': clock_rate})
         messages = list(messages)
         times = [m.log_time_ns for m in messages]
         if any(b < a for a, b in zip(times, times[1:])):

@@ -21,8 +21,7 @@ are republished as the CDR bytes stored in the bag, with their recorded spacing 
 ``rate``; each topic is offered with the reliability and durability recorded in the bag
 (``/tf_static`` transient-local, so late joiners still get it), ``/tf_static`` (when played)
 is published first even with a start offset, and ``/clock`` carries the bag time for nodes
-run with ``use_sim_time``.
-The timing decisions live in :mod:`finger_synth.bags.playback`.
+run with ``use_sim_time``. The timing decisions live in :mod:`finger_synth.bags.playback`.
 """
 
 import argparse
@@ -31,7 +30,7 @@ import sys
 import threading
 import time
 
-from finger_synth.bags.playback import offered_qos, PlaybackPlan
+from finger_synth.bags.playback import check_settings, offered_qos, PlaybackPlan
 from finger_synth.bags.reader import bag_info, BagError, read_bag
 from finger_synth.nodes.command_line import own_arguments, parameter_table
 from finger_synth.nodes.parameters import declare_parameters
@@ -49,7 +48,7 @@ PARAMETERS = {
     'loop': (False, 'replay the bag again and again'),
     'start_offset': (0.0, 'seconds of bag time to skip (latched /tf_static is still sent)'),
     'clock': (True, 'publish /clock with the bag time'),
-    'clock_rate': (100.0, '/clock ticks per second of bag time'),
+    'clock_rate': (100.0, '/clock ticks per bag second (0: only one before each message)'),
     'topics': (['', ], 'topics to play (empty: all)'),
     'delay': (0.5, 'seconds to wait after creating publishers, for discovery'),
     'wait_for_subscribers': (0.0, 'wait up to this many seconds until every played topic '
@@ -85,6 +84,7 @@ class ReplayNode(Node):
             topics = [t for t in value['topics'] if t] or None
             try:
                 self.info = bag_info(value['bag'])
+                check_settings(value, self.info.start_ns, self.info.end_ns)
                 unknown = sorted(set(topics or ()) - set(self.info.topics))
                 if unknown:
                     raise StartupError(f'{value["bag"]}: no topic {", ".join(unknown)} in the '
