@@ -125,3 +125,14 @@ def test_a_start_offset_at_or_past_the_last_message_is_refused():
             check_settings({'start_offset': offset}, START, end)
     check_settings({'start_offset': 0.85}, START, end)
     check_settings({'start_offset': 0.0}, START, START + 1)  # a bag of one message
+
+
+def test_summary_says_whether_the_replay_stopped_before_its_end():
+    plan = PlaybackPlan(_bag())
+    assert plan.message_count == 11
+    assert plan.summary(11) == 'done: 11 messages published'
+    assert plan.summary(4) == 'stopped: 4 of 11 messages published'
+    looping = PlaybackPlan(_bag(), loop=True)
+    assert looping.summary(40) == 'stopped: 40 messages published (looping)'
+    # Only latched messages: a looping replay ends after them.
+    assert PlaybackPlan(_bag(0), loop=True).summary(1) == 'done: 1 messages published'

@@ -20,6 +20,8 @@ discovery); the test subscribes in-process and compares what it receives with th
 """
 
 import os
+import re
+import signal
 import subprocess
 import sys
 import time
@@ -209,6 +211,39 @@ def test_settings_out_of_range_are_refused_at_start_up_naming_them(bag, options,
                             timeout=60)
     assert result.returncode == 1, result.stderr
     assert [line.split(']: ', 1)[-1] for line in result.stderr.splitlines()] == [fatal]
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_replay_stopped_mid_play_says_it_stopped_and_how_far_it_got(bag, tmp_path, sig):
+    log = tmp_path / 'replay.log'
+    with open(log, 'w') as output:
+        # Rate 0.2: the 1 s bag takes 5 s, so the signal lands in the middle.
+        process = subprocess.Popen([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),
+                                    '--rate', '0.2', '--delay', '0'], env=dict(os.environ),
+                                   stdout=output, stderr=subprocess.STDOUT)
+        try:
+            deadline = time.monotonic() + 60.0
+            while 'per pass' not in log.read_text() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(1.0)
+            process.send_signal(sig)
+            assert process.wait(timeout=30) == 0, log.read_text()
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+    last = log.read_text().splitlines()[-1]
+    played = 1 + N_FRAMES * 2  # /tf_static, then /tf and the ground truth per frame
+    assert re.search(rf'\]: stopped: \d+ of {played} messages published$', last), last
+
+
+def test_a_replay_played_to_its_end_says_done(bag):
+    result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),
+                             '--rate', '10', '--delay', '0'], env=dict(os.environ),
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    last = result.stderr.splitlines()[-1]
+    assert last.endswith(f']: done: {1 + N_FRAMES * 2} messages published'), result.stderr
 
 
 def test_topics_without_tf_static_play_no_tf_static(bag, listener):

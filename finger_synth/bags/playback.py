@@ -142,6 +142,19 @@ class PlaybackPlan:
         else:
             self.period_ns = 0
 
+    @property
+    def message_count(self):
+        """Messages published by one pass, latched ones included."""
+        return len(self.latched) + len(self.timeline)
+
+    def summary(self, published):
+        """Return the replay's last log line, saying whether it stopped before the end."""
+        if self.loop and self.timeline:  # it ends only when stopped
+            return f'stopped: {published} messages published (looping)'
+        if published < self.message_count:
+            return f'stopped: {published} of {self.message_count} messages published'
+        return f'done: {published} messages published'
+
     def latched_count(self, topic):
         """Return how many latched messages ``topic`` has (at least 1: a publisher's depth)."""
         return max(1, sum(1 for m in self.latched if m.topic == topic))

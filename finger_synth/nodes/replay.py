@@ -190,8 +190,7 @@ def main(args=None):
                  if getattr(options, name) is not None]
 
     def play(node, stop):
-        count = node.play(stop)
-        node.get_logger().info(f'done: {count} messages published')
+        node.get_logger().info(node.plan.summary(node.play(stop)))
 
     return run_node('replay', lambda: ReplayNode(overrides), PARAMETERS, argv, run=play)
 
