@@ -115,7 +115,8 @@ def test_parameters_and_source_choice_name_what_is_wrong(tmp_path):
             check_parameters(defaults(**changes))
     with pytest.raises(SourceError, match="source 'file': parameter file_path is empty"):
         make_source(defaults(source='file'))
-    with pytest.raises(SourceError, match="source 'file' cannot start: .*missing.jsonl"):
+    with pytest.raises(SourceError, match="source 'file' cannot start: .*missing.jsonl: "
+                                          'cannot read: No such file or directory$'):
         start_source(defaults(source='file', file_path=str(tmp_path / 'missing.jsonl')))
     with pytest.raises(SourceError, match='parameter time_mode'):
         start_source(defaults(time_mode='wall'))

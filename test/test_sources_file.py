@@ -152,8 +152,16 @@ def test_file_errors_name_file_and_line(tmp_path):
     path.write_text('{"format": "something else", "version": 1}\n')
     with pytest.raises(SkeletonFileError, match=':1: not a finger_synth'):
         read_skeleton_stream(path)
-    with pytest.raises(SkeletonFileError, match='missing.jsonl:0: cannot read'):
+    # No line to blame: the path alone, then why.
+    with pytest.raises(SkeletonFileError, match=r'missing.jsonl: cannot read: No such file') \
+            as info:
         read_skeleton_stream(tmp_path / 'missing.jsonl')
+    assert info.value.line is None
+    with pytest.raises(SkeletonFileError, match=f'{tmp_path.name}: cannot read: Is a directory'):
+        read_skeleton_stream(tmp_path)
+    path.write_text('')
+    with pytest.raises(SkeletonFileError, match=r'bad.jsonl: no frames'):
+        read_skeleton_stream(path)
 
 
 def test_lines_without_time_are_spaced_by_the_default_period(tmp_path):

@@ -38,10 +38,15 @@ FORMAT_VERSION = 1
 
 
 class SkeletonFileError(SourceError):
-    """A skeleton stream file that cannot be read; ``str()`` is ``'path:line: cause'``."""
+    """
+    A skeleton stream file that cannot be read; ``str()`` is ``'path:line: cause'``.
 
-    def __init__(self, path, line: int, message: str):
-        super().__init__(f'{path}:{line}: {message}')
+    ``line`` is None when no line is to blame (the file cannot be opened, or is empty):
+    ``str()`` is then ``'path: cause'``.
+    """
+
+    def __init__(self, path, line: int | None, message: str):
+        super().__init__(f'{path}: {message}' if line is None else f'{path}:{line}: {message}')
         self.path = str(path)
         self.line = line
 
@@ -88,7 +93,7 @@ def read_skeleton_stream(path, default_period: float = 1.0 / 30.0
     try:
         lines = path.read_bytes().splitlines()
     except OSError as error:
-        raise SkeletonFileError(path, 0, f'cannot read: {error.strerror}') from None
+        raise SkeletonFileError(path, None, f'cannot read: {error.strerror or error}') from None
     groups = []
     previous = None
     for number, raw in enumerate(lines, start=1):
@@ -117,7 +122,7 @@ def read_skeleton_stream(path, default_period: float = 1.0 / 30.0
         previous = t
         groups.append((t, frames))
     if not groups:
-        raise SkeletonFileError(path, len(lines), 'no frames')
+        raise SkeletonFileError(path, len(lines) or None, 'no frames')
     return groups
 
 
