@@ -36,24 +36,44 @@ def build_parser():
         description='Real-time finger motion synthesis from tracked arm motion.')
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for name in COMMANDS:
-        module = importlib.import_module('finger_synth.commands.' + name.replace('-', '_'))
-        sub = subparsers.add_parser(name, help=module.HELP, description=module.HELP)
-        module.add_arguments(sub)
-        sub.set_defaults(_run=module.run)
+        module = _command(name)
+        _fill(subparsers.add_parser(name, help=module.HELP, description=module.HELP), module)
     return parser
 
 
-def main(argv=None):
+def _command(name):
+    return importlib.import_module('finger_synth.commands.' + name.replace('-', '_'))
+
+
+def _fill(parser, module):
+    module.add_arguments(parser)
+    parser.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv=None, parser=None):
     """Parse ``argv`` (default ``sys.argv[1:]``), run the subcommand, return its exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = (parser or build_parser()).parse_args(argv)
     return int(args._run(args) or 0)
 
 
+def console_script(name):
+    """Return the console script of subcommand ``name`` in setup.py: ``finger_synth_<name>``."""
+    return 'finger_synth_' + name.replace('-', '_')
+
+
 def console_main(name):
-    """Return a console-script entry that runs subcommand ``name`` (for ``ros2 run``)."""
+    """
+    Return a console-script entry that runs subcommand ``name`` (for ``ros2 run``).
+
+    It parses with the subcommand's parser alone, named as the script, as the tools do
+    (``finger_synth_latency_bench``): a user who typed ``finger_synth_train`` is not shown
+    the usage of ``python -m finger_synth train``, nor of ``python -m finger_synth``.
+    """
     def entry():
-        return main([name] + sys.argv[1:])
+        module = _command(name)
+        parser = argparse.ArgumentParser(prog=console_script(name), description=module.HELP)
+        return main(sys.argv[1:], _fill(parser, module))
     return entry
 
 

@@ -15,6 +15,9 @@
 """The offline commands: output folders made (or refused) before any work, usage errors, help."""
 
 import argparse
+from pathlib import Path
+import re
+import sys
 
 from finger_synth import cli
 from finger_synth.evaluation import report
@@ -189,3 +192,29 @@ def test_a_negative_seed_is_a_usage_error_naming_the_option(capsys, command, opt
         cli.main(command.split() + [option, '-1'])
     assert stopped.value.code == 2
     assert f"argument {option}: expected an integer >= 0, got '-1'" in capsys.readouterr().err
+
+
+def _cli_console_scripts():
+    """Return ``(script, entry function name)`` of setup.py's console scripts into ``cli``."""
+    setup = (Path(__file__).resolve().parents[1] / 'setup.py').read_text()
+    return re.findall(r"'(\w+) = finger_synth\.cli:(\w+)'", setup)
+
+
+@pytest.mark.parametrize('script, entry', _cli_console_scripts())
+def test_a_console_script_names_itself_in_its_usage(monkeypatch, capsys, script, entry):
+    monkeypatch.setattr(sys, 'argv', [script, '--no-such-option'])
+    with pytest.raises(SystemExit) as stopped:
+        getattr(cli, entry)()
+    err = capsys.readouterr().err
+    assert stopped.value.code == 2
+    assert err.startswith(f'usage: {script} [-h]'), err
+    assert f'\n{script}: error: ' in err, err
+    assert 'python -m finger_synth' not in err
+
+
+def test_the_module_command_keeps_its_usage(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(['rviz-config', '--body-id', '-1'])
+    err = capsys.readouterr().err
+    assert err.startswith('usage: python -m finger_synth rviz-config [-h]'), err
+    assert '\npython -m finger_synth rviz-config: error: argument --body-id' in err, err
