@@ -124,13 +124,21 @@ def test_tuner_sees_only_training_takes(corpus):
             seen.append(sorted(t.name for t in training_takes))
             return super().__call__(training_takes, hands)
 
-    tuner = Spy([{}], tuning.expand_grid({'smoothing': [0.0, 4.0]}), inner_folds=2)
+    lines = []
+    tuner = Spy([{}], tuning.expand_grid({'smoothing': [0.0, 4.0]}), inner_folds=2,
+                progress=lines.append)
     method = methods_module.HHMMMethod('finger_synth', tuner=tuner)
     protocol.evaluate(takes, [method], take_folds.leave_one_out(len(takes))[:1],
                       hands='right', progress=False)
     assert seen == [sorted(t.name for t in takes[1:])]
     chosen = method.fold_settings[0]
     assert chosen['estimator']['smoothing'] in (0.0, 4.0)
+    # The progress line labels both choices, as the report's fold settings key them.
+    assert lines == [f'tuning chose training {{}} (defaults), estimator {{"smoothing": '
+                     f'{chosen["estimator"]["smoothing"]}}} (inner rate '
+                     f'{chosen["tuning"]["inner_rate"]:.3f}, rmse '
+                     f'{chosen["tuning"]["inner_rmse_deg"]:.2f} deg, jerk '
+                     f'{chosen["tuning"]["inner_jerk_ratio"]:.3g})'], lines
     assert chosen['tuning']['candidates'] == 2
     # The share the fold's model learned is in the report, for the hand it was trained on.
     assert set(chosen['readout_share']) == {'right'}

@@ -199,9 +199,9 @@ class GridTuner:
                 'inner_rmse_deg': float(table[t, r, 1]), 'inner_jerk_ratio': float(table[t, r, 2]),
                 'candidates': int(table.shape[0] * table.shape[1])}
         if self.progress is not None:
-            self.progress('tuning chose %s %s (inner rate %.3f, rmse %.2f deg, jerk %.3g)'
-                          % (json.dumps(self.training_grid[t]),
-                             json.dumps(self.runtime_grid[r]), *table[t, r]))
+            self.progress('tuning chose training %s, estimator %s (inner rate %.3f, rmse %.2f '
+                          'deg, jerk %.3g)' % (_shown(self.training_grid[t]),
+                                               _shown(self.runtime_grid[r]), *table[t, r]))
         return self.training_grid[t], self.runtime_grid[r], info
 
     def choose(self, table):
@@ -213,6 +213,11 @@ class GridTuner:
         penalty = np.where(rates >= best - self.rate_tolerance - 1e-12, penalty, math.inf)
         flat = int(np.argmin(penalty))
         return np.unravel_index(flat, rates.shape)
+
+
+def _shown(overrides):
+    """Return overrides for the progress line: JSON, and ``(defaults)`` when there are none."""
+    return json.dumps(overrides) + (' (defaults)' if not overrides else '')
 
 
 def _merge(into, score):
