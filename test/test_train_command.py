@@ -17,8 +17,10 @@
 import json
 
 from finger_synth import cli
+from finger_synth.commands import outputs
 from finger_synth.learn.features import HandFeatureSpec
 from finger_synth.learn.model_file import load_model
+from finger_synth.motion import angle_jumps
 import pytest
 from test_learn_training import write_corpus
 
@@ -88,7 +90,6 @@ PARAM_FILES = {
     ('label_past_end', 'labels.csv:3: end_frame: 100883 is past the end of take'),
     ('label_start_past_end', 'labels.csv:2: start_frame: 100000 is past the end of take'),
     ('label_unknown_take', "labels.csv:3: file: take 'other' is not in the directory"),
-    ('bad_skeleton', 'neither a preset'),
     ('out_dir_is_a_file', 'blocker: exists and is not a folder'),
 ])
 def test_bad_input_exits_2_with_a_message(data, tmp_path, capsys, case, expected):
@@ -112,8 +113,6 @@ def test_bad_input_exits_2_with_a_message(data, tmp_path, capsys, case, expected
         args += ['--params', str(tmp_path / 'params.json')]
     elif case == 'bad_option':
         args += ['--min-length', '0']
-    elif case == 'bad_skeleton':
-        args += ['--skeleton', 'nosuchrig']
     elif case == 'out_dir_is_a_file':
         (tmp_path / 'blocker').write_text('')
         args[3] = str(tmp_path / 'blocker' / 'm.npz')
@@ -122,3 +121,31 @@ def test_bad_input_exits_2_with_a_message(data, tmp_path, capsys, case, expected
     assert code == 2
     assert captured.err.startswith('train: error: ') and expected in captured.err, captured.err
     assert 'Traceback' not in captured.err
+
+
+@pytest.mark.parametrize('command', ['train', 'evaluate', 'bag', 'angle_jumps'])
+def test_an_unknown_skeleton_is_a_usage_error_before_any_take_is_loaded(data, tmp_path, capsys,
+                                                                        command):
+    take = str(data / 'take00.bvh')
+    main, args = {
+        'train': (cli.main, ['train', str(data), '--out', str(tmp_path / 'm.npz'),
+                             '--skeleton', 'nosuchrig']),
+        'evaluate': (cli.main, ['evaluate', str(data), '--report', str(tmp_path / 'r.json'),
+                                '--skeleton', 'nosuchrig']),
+        'bag': (cli.main, ['bag', '--take', take, '--out', str(tmp_path / 'bag'),
+                           '--mapping', 'nosuchrig']),
+        'angle_jumps': (angle_jumps.main, [take, '--skeleton', 'nosuchrig']),
+    }[command]
+    with pytest.raises(SystemExit) as stopped:
+        main(args)
+    err = capsys.readouterr().err
+    assert stopped.value.code == 2
+    option = '--mapping' if command == 'bag' else '--skeleton'
+    assert (f"error: argument {option}: 'nosuchrig' is neither a preset (vicon, mixamo) nor a "
+            'YAML file') in err, err
+    assert 'loading take' not in err and not (tmp_path / 'm.npz').exists()
+    # A preset and an existing mapping file pass the check (what they map is checked later).
+    mapping = tmp_path / 'rig.yaml'
+    mapping.write_text('preset: vicon\n')
+    for good in ('vicon', str(mapping)):
+        assert outputs.skeleton_spec(good) == good

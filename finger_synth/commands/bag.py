@@ -16,7 +16,7 @@
 
 from pathlib import Path
 
-from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs
+from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs, skeleton_spec
 
 # Heavy modules are imported in run(), so that ``--help`` stays fast.
 STORAGES = ('mcap', 'sqlite3')
@@ -35,7 +35,7 @@ def add_arguments(parser):
                         help='rosbag2 storage plugin (default: mcap)')
     parser.add_argument('--scale', type=float, default=None,
                         help='BVH unit scale, e.g. 0.01 for centimetres (default: detect)')
-    parser.add_argument('--mapping', default=None,
+    parser.add_argument('--mapping', type=skeleton_spec, default=None,
                         help="skeleton mapping: preset ('vicon', 'mixamo') or YAML file "
                              '(default: detect)')
     parser.add_argument('--seed', type=int_at_least(0), default=0,

@@ -19,7 +19,8 @@ import os
 from pathlib import Path
 import sys
 
-from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs, write_json
+from finger_synth.commands.outputs import (fail, int_at_least, prepare_outputs, skeleton_spec,
+                                           write_json)
 
 HELP = ('cross-validate the paper variant and baselines (leave one take out, k folds or '
         'blocks of takes): rates, finger error, smoothness (REPORT.json)')
@@ -40,7 +41,7 @@ def add_arguments(parser):
                         help='write the figures here (its folder is created)')
     parser.add_argument('--plots', metavar='DIR',
                         help='write the PNG figures here (created)')
-    parser.add_argument('--skeleton', metavar='PRESET|YAML',
+    parser.add_argument('--skeleton', type=skeleton_spec, metavar='PRESET|YAML',
                         help='joint mapping of the takes (default: detect a preset)')
     parser.add_argument('--hands', choices=('left', 'right', 'both'), default='both',
                         help='which hands to train and score (default %(default)s)')

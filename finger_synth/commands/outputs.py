@@ -48,6 +48,17 @@ def int_at_least(minimum):
 positive_int = int_at_least(1)
 
 
+def skeleton_spec(text):
+    """
+    Return ``text``, an argparse ``type=`` for ``--skeleton``: a preset name or an existing file.
+
+    Anything else is a usage error naming the option before any take is loaded (the mapping
+    module, with numpy, is imported only when the option is given).
+    """
+    from finger_synth.motion.mapping import mapping_argument
+    return mapping_argument(text)
+
+
 def _make_folder(folder):
     try:
         folder.mkdir(parents=True, exist_ok=True)

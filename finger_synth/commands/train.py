@@ -17,7 +17,8 @@
 import json
 import re
 
-from finger_synth.commands.outputs import fail, int_at_least, positive_int, prepare_outputs
+from finger_synth.commands.outputs import (fail, int_at_least, positive_int, prepare_outputs,
+                                           skeleton_spec)
 
 HELP = 'train a finger model from BVH takes (segments, clusters, hierarchical HMM)'
 
@@ -29,7 +30,7 @@ def add_arguments(parser):
                              'files)')
     parser.add_argument('--out', required=True, metavar='MODEL',
                         help='model file to write (.npz; its folder is created)')
-    parser.add_argument('--skeleton', default=None, metavar='PRESET|YAML',
+    parser.add_argument('--skeleton', type=skeleton_spec, default=None, metavar='PRESET|YAML',
                         help='joint mapping: a preset (vicon, mixamo) or a YAML file '
                              '(default: detect the preset from the joint names)')
     parser.add_argument('--hands', choices=('right', 'left', 'both'), default='both',

@@ -33,7 +33,7 @@ import sys
 
 from finger_synth.motion.bvh_reader import read_bvh
 from finger_synth.motion.finger_angles import finger_angles, joint_names, rest_joint_frames
-from finger_synth.motion.mapping import resolve_mapping
+from finger_synth.motion.mapping import mapping_argument, resolve_mapping
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -106,7 +106,8 @@ def _parser():
                                      description=__doc__.strip().replace('``', ''),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('take', metavar='TAKE.bvh', help='BVH take with fingers')
-    parser.add_argument('--skeleton', default=None, metavar='PRESET|YAML',
+    parser.add_argument('--skeleton', type=mapping_argument, default=None,
+                        metavar='PRESET|YAML',
                         help='joint mapping: a preset (vicon, mixamo) or a YAML file '
                              '(default: detect the preset from the joint names)')
     parser.add_argument('--json', default=None, metavar='PATH',

@@ -34,6 +34,7 @@ table or::
       wrist_l: L_Wrist
 """
 
+import argparse
 import dataclasses
 import os
 import re
@@ -410,6 +411,33 @@ def resolve_mapping(spec, skeleton, required=REQUIRED_ROLES):
         return mapping
     if isinstance(spec, str) and spec in PRESETS:
         return _from_preset(spec, skeleton, required)
-    if isinstance(spec, (str, os.PathLike)) and os.path.isfile(spec):
-        return _load_yaml(spec, skeleton, required)
-    raise MappingError(f'{spec!r} is neither a preset ({", ".join(PRESETS)}) nor a YAML file')
+    check_spec(spec)
+    return _load_yaml(spec, skeleton, required)
+
+
+def check_spec(spec):
+    """
+    Raise MappingError unless ``spec`` is a preset name or the path of an existing file.
+
+    What :func:`resolve_mapping` would refuse of a name alone, without a skeleton: a command
+    checks its ``--skeleton`` with it before it reads any take.
+    """
+    if isinstance(spec, str) and spec in PRESETS:
+        return
+    if not (isinstance(spec, (str, os.PathLike)) and os.path.isfile(spec)):
+        raise MappingError(f'{spec!r} is neither a preset ({", ".join(PRESETS)}) nor a YAML '
+                           'file')
+
+
+def mapping_argument(text):
+    """
+    Return ``text``, an argparse ``type=`` for ``--skeleton``: see :func:`check_spec`.
+
+    It raises argparse.ArgumentTypeError, so argparse names the option in a usage error
+    (exit 2) before any take is read.
+    """
+    try:
+        check_spec(text)
+    except MappingError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
