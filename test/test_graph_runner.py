@@ -115,6 +115,24 @@ def test_no_model_is_refused_before_any_node_starts(capsys):
     assert 'finger_synth_graph: error: --model is required' in err and '[FATAL]' not in err
 
 
+def test_a_model_that_is_no_file_is_refused_before_any_node_starts(model_file, tmp_path):
+    missing = tmp_path / 'nope.npz'
+    (tmp_path / 'any.yaml').write_text(f'/**:\n  ros__parameters:\n    model_path: {missing}\n')
+    for options, named in (
+            (['--model', str(missing)], f'--model {missing}: no such file'),
+            (['--model', str(tmp_path)], f'--model {tmp_path}: not a file'),
+            (['--model', str(model_file), '--synth-param', f'model_path:={missing}'],
+             f'--synth-param model_path:={missing}: no such file'),
+            (['--config-dir', str(tmp_path)],
+             f'model_path {missing} of the parameter files: no such file')):
+        result = subprocess.run([sys.executable, '-m', 'finger_synth.tools.graph_runner',
+                                 '--duration', '1', *options], env=dict(os.environ),
+                                capture_output=True, text=True, timeout=60)
+        assert result.returncode == 2, result.stdout + result.stderr
+        assert result.stderr.splitlines()[-1] == f'finger_synth_graph: error: {named}'
+        assert 'started' not in result.stdout + result.stderr
+
+
 def test_joint_state_log_round_trip_and_errors(tmp_path):
     rng = np.random.default_rng(0)
     names = joint_names('left')

@@ -175,6 +175,29 @@ def model_is_given(synthesis: ChildSpec) -> bool:
     return bool(configured_parameter(synthesis.node_name, 'model_path', synthesis.params_files))
 
 
+def model_problem(options: 'GraphOptions', synthesis: ChildSpec) -> str | None:
+    """
+    Return why the synthesis node's model_path is no file, naming where it came from, or None.
+
+    Checked before any process starts: the node found out only after the bridge (and the
+    recorder) had started, and the graph ended with 'synthesis exited early with code 1'.
+    A relative path is taken from this process's folder, as the children are started in it.
+    """
+    given = [value for name, _, value in (o.partition(':=') for o in options.synth_params)
+             if name == 'model_path']
+    if given:  # the last override wins, and --synth-param's come after --model's
+        path, named = given[-1], f'--synth-param model_path:={given[-1]}'
+    elif options.model:
+        path, named = options.model, f'--model {options.model}'
+    else:
+        path = str(configured_parameter(synthesis.node_name, 'model_path',
+                                        synthesis.params_files) or '')
+        named = f'model_path {path} of the parameter files'
+    if not path or os.path.isfile(path):
+        return None
+    return f'{named}: ' + ('not a file' if os.path.exists(path) else 'no such file')
+
+
 def check_override(text: str) -> str:
     """Check one ``name:=value`` override (argparse type); return it unchanged."""
     name, sep, _ = text.partition(':=')
@@ -438,6 +461,9 @@ def main(argv=None) -> int:
         if not model_is_given(synthesis):
             parser.error('--model is required (the model file from finger_synth train; or '
                          '--synth-param model_path:=FILE, or model_path in a --config-dir file)')
+        problem = model_problem(options, synthesis)
+        if problem:
+            parser.error(problem)
     except ValueError as error:
         print(f'finger_synth_graph: {error}', file=sys.stderr)
         return 2
