@@ -15,6 +15,11 @@
 """The latency benchmark: its statistics, and one short real run over DDS."""
 
 import json
+import os
+import select
+import signal
+import subprocess
+import sys
 
 import pytest
 
@@ -121,6 +126,31 @@ def test_an_unreadable_model_is_an_error_line_not_a_traceback(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith(f'{PROG}: error: ') and str(model) in err
         assert err.count('\n') == 1
+
+
+@pytest.mark.ros
+def test_each_run_says_what_it_times_before_the_in_process_timing(tmp_path):
+    model = write_synthetic_model(tmp_path / 'm.npz')
+    # 2,000 frames of 6 bodies take seconds (8 here): the line must come before them.
+    process = subprocess.Popen(
+        [sys.executable, '-m', 'finger_synth.tools.latency_bench', '--model', str(model),
+         '--bodies', '6', '--in-process-frames', '2000', '--paced-frames', '150'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        ready, _, _ = select.select([process.stderr], [], [], 30.0)
+        line = process.stderr.readline() if ready else ''
+        running = process.poll() is None
+    finally:
+        # SIGINT, not SIGKILL: a bench past its timing stops the node it started.
+        process.send_signal(signal.SIGINT)
+        try:
+            out, _ = process.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            out, _ = process.communicate()
+    assert line == (f'{PROG}: 6 bodies, 0 burners: timing in process (2000 frames, then 150 '
+                    'paced at 30 Hz) ...\n')
+    assert running and out == ''  # the table, on stdout, comes at the end
 
 
 def test_a_json_path_that_is_a_folder_is_refused_before_any_run(tmp_path, capsys):

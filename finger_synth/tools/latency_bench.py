@@ -95,6 +95,16 @@ def stop_burners(burners) -> None:
         burner.wait()
 
 
+def node_synthesizer(model_path):
+    """Return the FingerSynthesizer the node builds of ``model_path`` (SetupError: cannot)."""
+    from finger_synth.synthesis.parameters import PARAMETERS, synthesizer_from_parameters
+    values = {name: default for name, (default, _) in PARAMETERS.items()}
+    values['model_path'] = str(model_path)
+    synthesizer, _ = synthesizer_from_parameters(values,
+                                                 resolve_package_uri(values['urdf_path']))
+    return synthesizer
+
+
 def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'frame',
                    paced: bool = False) -> float:
     """
@@ -107,11 +117,7 @@ def in_process_cpu(model_path, n_bodies: int, n_frames: int, layout: str = 'fram
     between as the node does: the same work costs more CPU after an idle gap (caches evicted,
     a core clocked down), and the difference of the two is that cost, with no DDS in it.
     """
-    from finger_synth.synthesis.parameters import PARAMETERS, synthesizer_from_parameters
-    values = {name: default for name, (default, _) in PARAMETERS.items()}
-    values['model_path'] = str(model_path)
-    synthesizer, _ = synthesizer_from_parameters(values,
-                                                 resolve_package_uri(values['urdf_path']))
+    synthesizer = node_synthesizer(model_path)
     period_ns = int(round(1e9 / RATE))
     data = serialized_bench_messages(n_bodies, n_frames, layout, _BASE_NS, period_ns)
     warm = n_frames // 10
@@ -165,6 +171,11 @@ def format_table(results) -> str:
 def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path):
     """Start the node (and the burners), measure one run; its result, or None if no node."""
     burners = start_burners(n_burners)
+    run = f"{n_bodies} bod{'y' if n_bodies == 1 else 'ies'}, {n_burners} burners"
+    # The in-process timing takes seconds (15 for 6 bodies here) before the node starts.
+    print(f'{PROG}: {run}: timing in process ({args.in_process_frames} frames'
+          + (f', then {args.paced_frames} paced at {RATE:g} Hz' if args.paced_frames else '')
+          + ') ...', file=sys.stderr, flush=True)
     in_process = in_process_cpu(model, n_bodies, args.in_process_frames, args.tf_layout)
     paced = (in_process_cpu(model, n_bodies, args.paced_frames, args.tf_layout, paced=True)
              if args.paced_frames else None)
@@ -177,9 +188,8 @@ def run_one(context, model, n_bodies: int, n_burners: int, args, log_path: Path)
             print(f'{PROG}: the node did not come up:\n' + log_path.read_text(),
                   file=sys.stderr)
             return None
-        print(f"{PROG}: {n_bodies} bod{'y' if n_bodies == 1 else 'ies'}, {n_burners} "
-              f'burners, {args.seconds:g} s ...',
-              file=sys.stderr, flush=True)
+        print(f'{PROG}: {run}: the node over DDS, {args.seconds:g} s ...', file=sys.stderr,
+              flush=True)
         result = probe.run(process.pid, warmup=args.warmup)
         result['burners'] = n_burners
         result['in_process_cpu_ms_per_body_frame'] = in_process
@@ -242,6 +252,8 @@ def main(argv=None) -> int:
         model = args.model or synthetic_model(Path(scratch) / 'synthetic.npz')
         results = []
         try:
+            # Once before any run: an unreadable --model is one error line, and no run starts.
+            node_synthesizer(model)
             with probe_context() as context:
                 for n_burners in args.burners:
                     for n_bodies in args.bodies:
@@ -250,7 +262,7 @@ def main(argv=None) -> int:
                         if result is None:
                             return 1
                         results.append(result)
-        except SetupError as error:  # an unreadable --model, met by the in-process timing
+        except SetupError as error:  # an unreadable --model
             print(f'{PROG}: error: --model: {error}', file=sys.stderr)
             return 2
     report = {'model': str(args.model or 'synthetic'), 'rate_hz': RATE,
