@@ -20,6 +20,8 @@ discovery); the test subscribes in-process and compares what it receives with th
 """
 
 import os
+import re
+import signal
 import subprocess
 import sys
 import time
@@ -191,6 +193,57 @@ def test_topics_the_bag_lacks_are_refused_naming_the_bag_topics(bag):
     fatal = [line for line in result.stderr.splitlines() if '[FATAL]' in line]
     assert len(fatal) == 1 and 'no topic /nope in the bag' in fatal[0], result.stderr
     assert ('/finger_joint_states_ground_truth, /tf, /tf_static' in fatal[0]), fatal[0]
+
+
+@pytest.mark.parametrize('options, fatal', [
+    (['--start-offset', '100'], 'start_offset 100 s is at or past the end of the bag, which '
+                                f'lasts {29 * PERIOD / 1e9:g} s'),
+    (['--start-offset', '-1'], 'start_offset must be >= 0 s, got -1'),
+    (['--rate', '-2'], 'rate must be > 0, got -2'),
+    (['--clock-rate', '-1'], 'clock_rate must be >= 0 Hz, got -1'),
+    (['--delay', '-1'], 'delay must be >= 0 s, got -1'),
+    (['--wait-for-subscribers', '-1'], 'wait_for_subscribers must be >= 0 s, got -1'),
+    (['--ros-args', '-p', 'delay:=-0.5'], 'delay must be >= 0 s, got -0.5'),
+])
+def test_settings_out_of_range_are_refused_at_start_up_naming_them(bag, options, fatal):
+    result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),
+                             *options], env=dict(os.environ), capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 1, result.stderr
+    assert [line.split(']: ', 1)[-1] for line in result.stderr.splitlines()] == [fatal]
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_replay_stopped_mid_play_says_it_stopped_and_how_far_it_got(bag, tmp_path, sig):
+    log = tmp_path / 'replay.log'
+    with open(log, 'w') as output:
+        # Rate 0.2: the 1 s bag takes 5 s, so the signal lands in the middle.
+        process = subprocess.Popen([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),
+                                    '--rate', '0.2', '--delay', '0'], env=dict(os.environ),
+                                   stdout=output, stderr=subprocess.STDOUT)
+        try:
+            deadline = time.monotonic() + 60.0
+            while 'per pass' not in log.read_text() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(1.0)
+            process.send_signal(sig)
+            assert process.wait(timeout=30) == 0, log.read_text()
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+    last = log.read_text().splitlines()[-1]
+    played = 1 + N_FRAMES * 2  # /tf_static, then /tf and the ground truth per frame
+    assert re.search(rf'\]: stopped: \d+ of {played} messages published$', last), last
+
+
+def test_a_replay_played_to_its_end_says_done(bag):
+    result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),
+                             '--rate', '10', '--delay', '0'], env=dict(os.environ),
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    last = result.stderr.splitlines()[-1]
+    assert last.endswith(f']: done: {1 + N_FRAMES * 2} messages published'), result.stderr
 
 
 def test_topics_without_tf_static_play_no_tf_static(bag, listener):
