@@ -36,3 +36,11 @@ def test_log_scores_and_candidates_left_out():
     with np.errstate(invalid='ignore'):
         np.testing.assert_array_equal(
             first_maximum([[-np.inf, -np.inf], [1.0, np.inf], [-1.0, -1.0 - 1e-13]]), [0, 1, 0])
+
+
+def test_a_nan_wins_alike_in_one_row_and_in_rows():
+    row = np.array([0.2, 0.5, np.nan, 0.3, np.nan])
+    assert first_maximum(row) == int(np.argmax(row)) == 2
+    with np.errstate(invalid='ignore'):
+        np.testing.assert_array_equal(first_maximum(np.array([row, [0.1, 0.4, 0.4, 0, 0]])),
+                                      [2, 1])

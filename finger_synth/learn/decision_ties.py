@@ -37,7 +37,8 @@ def first_maximum(scores):
     Parameters
     ----------
     scores
-        (..., N) posteriors or log-scores; -inf for candidates that are out.
+        (..., N) posteriors or log-scores; -inf for candidates that are out. A NaN wins,
+        the first one of its row (as numpy's argmax has it), in both paths.
 
     Returns
     -------
@@ -56,4 +57,8 @@ def first_maximum(scores):
     top = scores.max(axis=-1, keepdims=True)
     # A +inf top makes NaN here (inf - inf), which fmin passes over for the top itself.
     threshold = np.fmin(top - TIE * np.abs(top), top)
-    return (scores >= threshold).argmax(axis=-1)
+    chosen = (scores >= threshold).argmax(axis=-1)
+    broken = np.isnan(top[..., 0])  # max propagates NaN, and NaN compares false
+    if broken.any():
+        chosen = np.where(broken, np.isnan(scores).argmax(axis=-1), chosen)
+    return chosen
