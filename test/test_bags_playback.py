@@ -14,6 +14,9 @@
 
 """The replay timing plan: rate, start offset, loop, /clock ticks and latched topics first."""
 
+import math
+import re
+
 from finger_synth.bags.playback import check_settings, offered_qos, OfferedQos, PlaybackPlan
 from finger_synth.bags.qos import make_qos
 from finger_synth.bags.reader import BagMessage
@@ -110,8 +113,10 @@ def test_latched_count_is_at_least_one():
 def test_settings_out_of_range_are_refused_naming_them():
     for name, value in (('rate', 0.0), ('rate', -1.0), ('rate', float('nan')),
                         ('start_offset', -0.5), ('clock_rate', -1.0), ('delay', -1.0),
-                        ('wait_for_subscribers', -2.0)):
-        with pytest.raises(ValueError, match=f'^{name} must be >'):
+                        ('wait_for_subscribers', -2.0), ('start_offset', math.inf),
+                        ('clock_rate', math.inf), ('delay', math.inf), ('rate', math.inf),
+                        ('wait_for_subscribers', math.inf)):
+        with pytest.raises(ValueError, match=f'^{name} must be finite and >'):
             check_settings({name: value})
     check_settings({'rate': 0.5, 'start_offset': 0.0, 'clock_rate': 0.0, 'delay': 0.0,
                     'wait_for_subscribers': 0.0, 'bag': 'ignored'})
@@ -119,12 +124,24 @@ def test_settings_out_of_range_are_refused_naming_them():
 
 def test_a_start_offset_at_or_past_the_last_message_is_refused():
     end = START + 9 * PERIOD + 1  # as rosbags gives it: just after the last message
-    for offset in (100.0, 0.9):
-        with pytest.raises(ValueError, match=f'start_offset {offset:g} s is at or past the end '
-                                             'of the bag, which lasts 0.9 s'):
+    for offset in (100.0, 0.9, 1e30):
+        with pytest.raises(ValueError, match=re.escape(f'start_offset {offset:g} s is at or '
+                                                       'past the end of the bag, which lasts '
+                                                       '0.9 s')):
             check_settings({'start_offset': offset}, START, end)
     check_settings({'start_offset': 0.85}, START, end)
     check_settings({'start_offset': 0.0}, START, START + 1)  # a bag of one message
+
+
+def test_the_offset_is_held_against_the_span_of_the_topics_played():
+    # /tf stops at 0.3 s in a bag that runs on: an offset of 0.5 s would play nothing of it.
+    bag = sorted([m for m in _bag() if m.topic != '/tf' or m.log_time_ns <= START + 3 * PERIOD]
+                 + [BagMessage('/other', 'std_msgs/msg/Empty', START + i * PERIOD, b'')
+                    for i in range(10)], key=lambda m: m.log_time_ns)
+    with pytest.raises(ValueError, match='start_offset 0.5 s is at or past the end of the bag, '
+                                         'which lasts 0.3 s'):
+        PlaybackPlan([m for m in bag if m.topic == '/tf'], start_offset=0.5)
+    assert PlaybackPlan(bag, start_offset=0.5).message_count > 0
 
 
 def test_summary_says_whether_the_replay_stopped_before_its_end():

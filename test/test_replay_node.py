@@ -198,12 +198,14 @@ def test_topics_the_bag_lacks_are_refused_naming_the_bag_topics(bag):
 @pytest.mark.parametrize('options, fatal', [
     (['--start-offset', '100'], 'start_offset 100 s is at or past the end of the bag, which '
                                 f'lasts {29 * PERIOD / 1e9:g} s'),
-    (['--start-offset', '-1'], 'start_offset must be >= 0 s, got -1'),
-    (['--rate', '-2'], 'rate must be > 0, got -2'),
-    (['--clock-rate', '-1'], 'clock_rate must be >= 0 Hz, got -1'),
-    (['--delay', '-1'], 'delay must be >= 0 s, got -1'),
-    (['--wait-for-subscribers', '-1'], 'wait_for_subscribers must be >= 0 s, got -1'),
-    (['--ros-args', '-p', 'delay:=-0.5'], 'delay must be >= 0 s, got -0.5'),
+    (['--start-offset', '-1'], 'start_offset must be finite and >= 0 s, got -1'),
+    (['--rate', '-2'], 'rate must be finite and > 0, got -2'),
+    (['--clock-rate', '-1'], 'clock_rate must be finite and >= 0 Hz, got -1'),
+    (['--delay', '-1'], 'delay must be finite and >= 0 s, got -1'),
+    (['--wait-for-subscribers', '-1'], 'wait_for_subscribers must be finite and >= 0 s, got -1'),
+    (['--ros-args', '-p', 'delay:=-0.5'], 'delay must be finite and >= 0 s, got -0.5'),
+    (['--start-offset', 'inf'], 'start_offset must be finite and >= 0 s, got inf'),
+    (['--clock-rate', 'inf'], 'clock_rate must be finite and >= 0 Hz, got inf'),
 ])
 def test_settings_out_of_range_are_refused_at_start_up_naming_them(bag, options, fatal):
     result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),

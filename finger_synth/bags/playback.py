@@ -30,16 +30,18 @@ lives here so that it can be tested without DDS:
 
 from dataclasses import dataclass
 import itertools
+import math
 
 LATCHED_TOPICS = ('/tf_static',)
 
-# Replay setting -> (accepts, what it must be). NaN fails every comparison, so it is refused.
+# Replay setting -> (accepts, what it must be). NaN fails every comparison, so it is refused;
+# infinity too (an endless wait, /clock ticks 0 ns apart, an offset no integer holds).
 LIMITS = {
-    'rate': (lambda v: v > 0, '> 0'),
-    'start_offset': (lambda v: v >= 0, '>= 0 s'),
-    'clock_rate': (lambda v: v >= 0, '>= 0 Hz'),
-    'delay': (lambda v: v >= 0, '>= 0 s'),
-    'wait_for_subscribers': (lambda v: v >= 0, '>= 0 s'),
+    'rate': (lambda v: 0 < v < math.inf, 'finite and > 0'),
+    'start_offset': (lambda v: 0 <= v < math.inf, 'finite and >= 0 s'),
+    'clock_rate': (lambda v: 0 <= v < math.inf, 'finite and >= 0 Hz'),
+    'delay': (lambda v: 0 <= v < math.inf, 'finite and >= 0 s'),
+    'wait_for_subscribers': (lambda v: 0 <= v < math.inf, 'finite and >= 0 s'),
 }
 
 
@@ -64,7 +66,7 @@ def check_settings(settings, bag_start_ns=None, bag_end_ns=None):
     if bag_end_ns is None or not offset > 0:
         return
     length_ns = bag_end_ns - 1 - bag_start_ns
-    if int(round(offset * 1e9)) >= length_ns:
+    if offset * 1e9 >= length_ns - 0.5:  # in floats: 1e300 s must not overflow an int
         raise ValueError(f'start_offset {offset:g} s is at or past the end of the bag, '
                          f'which lasts {length_ns / 1e9:g} s')
 
@@ -116,11 +118,14 @@ class PlaybackPlan:
 
     def __init__(self, messages, rate=1.0, start_offset=0.0, loop=False, clock_rate=100.0,
                  clock=True, latched_topics=LATCHED_TOPICS):
-        check_settings({'rate': rate, 'start_offset': start_offset, 'clock_rate': clock_rate})
         messages = list(messages)
         times = [m.log_time_ns for m in messages]
         if any(b < a for a, b in zip(times, times[1:])):
             raise ValueError('messages must be sorted by log_time_ns')
+        # The offset counts from the first message given (of the selected topics), so it is
+        # held against their span, which may be shorter than the bag's.
+        check_settings({'rate': rate, 'start_offset': start_offset, 'clock_rate': clock_rate},
+                       *((times[0], times[-1] + 1) if times else ()))
         self.rate = float(rate)
         self.loop = bool(loop)
         self.clock = bool(clock)
