@@ -357,8 +357,14 @@ def test_rviz_config_follows_the_body(tmp_path, capsys):
     assert capsys.readouterr() == ('', f'rviz-config: error: --template {missing}: not found\n')
     for text, complaint in [('Displays: [a, : b\n', 'not YAML: line 1: '),
                             ('- just a list\n', "not an RViz config: no 'Visualization Manager'"),
-                            ('Visualization Manager: {Displays: [1, x]}\n', 'no rviz_default')]:
-        bad.write_text(text)
+                            ('Visualization Manager: {Displays: [1, x]}\n', 'no rviz_default'),
+                            ('Visualization Manager: {Displays: 5}\n',
+                             "not an RViz config: 'Displays' is not a list"),
+                            (b'\x89PNG\r\n\x1a\n\xff\xfe', 'not a text file (')]:
+        if isinstance(text, bytes):
+            bad.write_bytes(text)
+        else:
+            bad.write_text(text)
         assert rviz_config.run(parser.parse_args(['--template', str(bad), '--out',
                                                   str(out)])) == 2
         assert capsys.readouterr().err.startswith(

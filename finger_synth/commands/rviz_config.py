@@ -58,6 +58,8 @@ def rviz_config_for_body(template: str, body_id: int) -> str:
     if not isinstance(manager, dict):
         raise ValueError("not an RViz config: no 'Visualization Manager' mapping")
     displays = manager.get('Displays') or []
+    if not isinstance(displays, list):
+        raise ValueError("not an RViz config: 'Displays' is not a list")
     models = [d for d in displays if isinstance(d, dict) and d.get('Class') == ROBOT_MODEL_CLASS]
     if not models:
         raise ValueError(f'no {ROBOT_MODEL_CLASS} display in the RViz config')
@@ -102,6 +104,8 @@ def run(args):
         text = template.read_text()
     except FileNotFoundError:
         return fail(COMMAND, f'{named}: not found')
+    except UnicodeDecodeError as error:
+        return fail(COMMAND, f'{named}: not a text file ({error.reason} at byte {error.start})')
     except OSError as error:
         return fail(COMMAND, f'{named}: cannot read: {error.strerror or error}')
     try:
