@@ -248,22 +248,69 @@ def test_a_graph_that_records_nothing_stops_and_fails(model_file, tmp_path, monk
     assert f'no JointState recorded in {record} within 3 s' in stream.getvalue()
 
 
+def _watch(graph, duration, record, write_after=None, stale=False):
+    """Start ``graph.watch`` in a thread; write a line to ``record`` after ``write_after`` s."""
+    if stale:
+        record.write_text('{"left": "from an earlier run"}\n')
+    stop = threading.Event()
+    watcher = threading.Thread(target=graph.watch, args=(duration, stop, str(record)))
+    watcher.start()
+    if write_after is not None:
+        time.sleep(write_after)
+        record.write_text('{}\n')  # what the recorder does: truncate, then write
+    return watcher, stop
+
+
 @pytest.mark.parametrize('duration', [None, 0.4])
 def test_a_recording_graph_runs_its_duration_from_the_first_line_or_until_stopped(
         tmp_path, monkeypatch, duration):
     from finger_synth.tools import graph_runner
-    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 0.2)
-    record = tmp_path / 'states.jsonl'
-    record.write_text('{}\n')  # recorded from the start: the start-up limit no longer applies
-    graph, stop = Graph([], stream=io.StringIO()), threading.Event()
-    watcher = threading.Thread(target=graph.watch, args=(duration, stop, str(record)))
+    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 0.3)
+    graph = Graph([], stream=io.StringIO())
     started = time.monotonic()
-    watcher.start()
+    watcher, stop = _watch(graph, duration, tmp_path / 'states.jsonl', write_after=0.1)
     watcher.join(timeout=1.5)
     if duration is None:
         assert watcher.is_alive()  # no duration: until stopped, however long it records
         stop.set()
         watcher.join(timeout=5.0)
     else:
-        assert time.monotonic() - started < 1.5
+        assert 0.45 < time.monotonic() - started < 1.5
     assert not watcher.is_alive() and not graph.never_recorded
+
+
+@pytest.mark.parametrize('write_after', [None, 0.2])
+def test_a_file_left_from_an_earlier_run_counts_only_once_written_again(
+        tmp_path, monkeypatch, write_after):
+    from finger_synth.tools import graph_runner
+    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 0.6)
+    graph = Graph([], stream=io.StringIO())
+    started = time.monotonic()
+    watcher, _ = _watch(graph, 0.3, tmp_path / 'old.jsonl', write_after, stale=True)
+    watcher.join(timeout=5.0)
+    elapsed = time.monotonic() - started
+    assert not watcher.is_alive()
+    # Stale: the start-up limit ends it, unrecorded; rewritten at 0.2 s: 0.3 s from then.
+    assert graph.never_recorded is (write_after is None)
+    assert elapsed > (0.6 if write_after is None else 0.45)
+
+
+def test_without_a_duration_a_graph_waits_for_its_first_message_until_stopped(
+        tmp_path, monkeypatch):
+    from finger_synth.tools import graph_runner
+    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 0.2)
+    graph = Graph([], stream=io.StringIO())
+    watcher, stop = _watch(graph, None, tmp_path / 'none.jsonl')
+    watcher.join(timeout=0.8)
+    assert watcher.is_alive()  # e.g. --no-bridge, waiting for a replay started later
+    stop.set()
+    watcher.join(timeout=5.0)
+    assert not watcher.is_alive() and not graph.never_recorded
+
+
+def test_the_recorders_last_output_override_is_the_file_watched():
+    options = GraphOptions(model='m.npz', record='a.jsonl',
+                           recorder_params=['output:=b.jsonl', 'max_messages:=3'])
+    assert options.recorded_file == 'b.jsonl'
+    assert GraphOptions(model='m.npz', record='a.jsonl').recorded_file == 'a.jsonl'
+    assert GraphOptions(model='m.npz').recorded_file is None

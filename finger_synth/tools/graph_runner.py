@@ -24,7 +24,7 @@ recorder, counted from the first recorded message), when it gets SIGINT/SIGTERM 
 when any child dies: every node stops on SIGTERM as cleanly as on SIGINT, and a child still
 importing its modules ends on SIGTERM without the KeyboardInterrupt traceback SIGINT would
 print. Exit code 0 when every child ran until the stop and ended cleanly; 1 when one died
-early or ended with an error, or when a recorder recorded nothing within
+early or ended with an error, or when, with a duration, a recorder recorded nothing within
 ``STARTUP_TIMEOUT_S``.
 
 Example::
@@ -251,6 +251,12 @@ class GraphOptions:
             except argparse.ArgumentTypeError as error:
                 raise ValueError(str(error)) from None
 
+    @property
+    def recorded_file(self) -> str | None:
+        """Return the recorder's JSON-lines file: the last ``output:=`` override wins."""
+        outputs = [o.split(':=', 1)[1] for o in self.recorder_params if o.startswith('output:=')]
+        return (outputs or [self.record])[-1] if self.record else None
+
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> 'GraphOptions':
         """Return the options of a namespace from :func:`build_parser`."""
@@ -338,16 +344,21 @@ class Graph:
 
         With ``record`` (the recorder's JSON-lines file) the duration counts from its first
         line, so that start-up (seconds on a loaded machine) does not eat the recording; if
-        none comes within STARTUP_TIMEOUT_S, ``never_recorded`` is set and the watch ends.
+        none comes within STARTUP_TIMEOUT_S, ``never_recorded`` is set and the watch ends
+        (with a duration only: without one the graph runs until it is stopped). A file left
+        from an earlier run counts only once it has been written again.
         """
         started = time.monotonic()
         deadline = None if duration is None or record else started + duration
         recorded = not record
+        before = _file_mark(record) if record else None
         while not stop_event.is_set():
-            if not recorded and _has_a_line(record):
+            mark = None if recorded else _file_mark(record)
+            if not recorded and mark is not None and mark[2] > 0 and mark != before:
                 recorded = True
                 deadline = None if duration is None else time.monotonic() + duration
-            if not recorded and time.monotonic() - started > STARTUP_TIMEOUT_S:
+            if (not recorded and duration is not None
+                    and time.monotonic() - started > STARTUP_TIMEOUT_S):
                 self.never_recorded = True
                 self._say(f'no JointState recorded in {record} within '
                           f'{STARTUP_TIMEOUT_S:.0f} s: stopping the graph')
@@ -388,12 +399,13 @@ class Graph:
         return codes
 
 
-def _has_a_line(path) -> bool:
-    """Return True once the JSON-lines file ``path`` holds its first (flushed) line."""
+def _file_mark(path):
+    """Return ``(inode, mtime ns, size)`` of ``path``, or None while it does not exist."""
     try:
-        return os.path.getsize(path) > 0
+        status = os.stat(path)
     except OSError:  # not created yet
-        return False
+        return None
+    return status.st_ino, status.st_mtime_ns, status.st_size
 
 
 def run_graph(children: list, duration: float | None, stream=None,
@@ -402,7 +414,7 @@ def run_graph(children: list, duration: float | None, stream=None,
     Run the graph until the duration, a stop request or a death; return the exit code.
 
     ``record``: the recorder's file; the duration then counts from its first line
-    (:meth:`Graph.watch`), and no line within STARTUP_TIMEOUT_S is a failure.
+    (:meth:`Graph.watch`), and with a duration no line within STARTUP_TIMEOUT_S is a failure.
     """
     graph = Graph(children, stream)
     stop_event = stop_event or threading.Event()
@@ -474,7 +486,8 @@ def main(argv=None) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, request_stop)
-    return run_graph(children, options.duration, stop_event=stop_event, record=options.record)
+    return run_graph(children, options.duration, stop_event=stop_event,
+                     record=options.recorded_file)
 
 
 if __name__ == '__main__':
