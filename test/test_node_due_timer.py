@@ -53,7 +53,7 @@ def test_it_fires_at_the_time_it_was_set_to_and_not_before(timed):
     spin_until(executor, lambda: False, 0.2)
     assert calls == []  # created cancelled
     now = _now(node)
-    timer.schedule(now, now + 300 * MS)
+    timer.schedule(now + 300 * MS)
     assert timer.due_ns == now + 300 * MS
     spin_until(executor, lambda: False, 0.15)
     assert calls == []
@@ -64,14 +64,24 @@ def test_it_fires_at_the_time_it_was_set_to_and_not_before(timed):
     assert len(calls) == 1  # once, until set again
 
 
+def test_the_time_counts_from_the_schedule_call_not_from_an_earlier_reading(timed):
+    node, timer, calls, executor = timed
+    now = _now(node)
+    time.sleep(0.3)  # the callback's own work between reading the clock and scheduling
+    timer.schedule(now + 400 * MS)
+    assert timer.due_ns == now + 400 * MS
+    assert spin_until(executor, lambda: calls, 5.0)
+    assert now + 400 * MS <= calls[0] < now + 600 * MS  # not 400 ms after the schedule call
+
+
 def test_sooner_only_moves_it_earlier_never_later(timed):
     node, timer, calls, executor = timed
     now = _now(node)
-    timer.schedule(now, now + 400 * MS)
-    timer.schedule(now, now + 5_000 * MS, sooner_only=True)
-    timer.schedule(now, None, sooner_only=True)
+    timer.schedule(now + 400 * MS)
+    timer.schedule(now + 5_000 * MS, sooner_only=True)
+    timer.schedule(None, sooner_only=True)
     assert timer.due_ns == now + 400 * MS
-    timer.schedule(now, now + 100 * MS, sooner_only=True)
+    timer.schedule(now + 100 * MS, sooner_only=True)
     assert timer.due_ns == now + 100 * MS
     started = time.monotonic()
     assert spin_until(executor, lambda: calls, 5.0)
@@ -81,12 +91,12 @@ def test_sooner_only_moves_it_earlier_never_later(timed):
 def test_a_passed_time_fires_after_a_millisecond_and_none_cancels(timed):
     node, timer, calls, executor = timed
     now = _now(node)
-    timer.schedule(now, now - 50 * MS)
-    assert timer.due_ns == now + MS
+    timer.schedule(now - 50 * MS)
+    assert now + MS <= timer.due_ns <= _now(node) + MS
     assert spin_until(executor, lambda: calls, 5.0)
     now = _now(node)
-    timer.schedule(now, now + 100 * MS)
-    timer.schedule(now, None)
+    timer.schedule(now + 100 * MS)
+    timer.schedule(None)
     assert timer.due_ns is None
     spin_until(executor, lambda: False, 0.4)
     assert len(calls) == 1

@@ -37,6 +37,7 @@ class DueTimer:
 
     def __init__(self, node: Node, callback):
         self._callback = callback
+        self._clock = node.get_clock()
         self._timer = node.create_timer(1.0, self._on_timer)
         self._timer.cancel()
         self.due_ns = None  # node-clock ns of the next call, None while cancelled
@@ -46,12 +47,13 @@ class DueTimer:
         self.due_ns = None
         self._callback()
 
-    def schedule(self, now_ns: int, due_ns: int | None, sooner_only: bool = False):
+    def schedule(self, due_ns: int | None, sooner_only: bool = False):
         """
-        Fire at node-clock ``due_ns`` (at least 1 ms after ``now_ns``); None cancels.
+        Fire at node-clock ``due_ns`` (at least 1 ms from now); None cancels.
 
         With ``sooner_only`` the timer only ever moves earlier: a later ``due_ns``, or None,
-        leaves it as it is.
+        leaves it as it is. The period counts from the clock's reading here, where the timer
+        restarts, not from the caller's earlier one: the work done since would delay it.
         """
         if due_ns is None:
             if not sooner_only:
@@ -60,6 +62,7 @@ class DueTimer:
             return
         if sooner_only and self.due_ns is not None and self.due_ns <= due_ns:
             return
+        now_ns = self._clock.now().nanoseconds
         period_ns = max(due_ns - now_ns, MIN_PERIOD_NS)
         self._timer.timer_period_ns = period_ns
         self._timer.reset()

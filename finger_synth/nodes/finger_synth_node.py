@@ -135,7 +135,7 @@ class FingerSynthNode(Node):
             due_ns = self.synthesizer.next_tick_ns(now_ns, self._fallback_ns)
         except Exception as error:  # noqa: B902 - the node must outlive any bad state
             self._warn('internal', f'next tick unknown: {type(error).__name__}: {error}')
-        self._timer.schedule(now_ns, due_ns, sooner_only)
+        self._timer.schedule(due_ns, sooner_only)
 
     # -- output ---------------------------------------------------------------------------
     def _send(self, result, started: float, statuses: DiagnosticArray):
