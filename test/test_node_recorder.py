@@ -70,6 +70,22 @@ def test_an_output_that_cannot_be_written_is_a_start_up_error(context, tmp_path)
             Parameter('output', value=str(tmp_path / 'file' / 'states.jsonl'))])
 
 
+def test_an_output_that_fails_after_the_bag_leaves_no_bag_in_the_way_of_a_retry(context,
+                                                                                tmp_path):
+    (tmp_path / 'file').write_text('')
+    bag = tmp_path / 'bag'
+    with pytest.raises(StartupError, match='output'):
+        JointStateRecorder(context=context, parameter_overrides=[
+            Parameter('output', value=str(tmp_path / 'file' / 'states.jsonl')),
+            Parameter('record_bag', value=str(bag))])
+    assert not bag.exists()
+    retry = JointStateRecorder(context=context, parameter_overrides=[
+        Parameter('output', value=str(tmp_path / 'states.jsonl')),
+        Parameter('record_bag', value=str(bag))])
+    retry.destroy_node()
+    assert (bag / 'metadata.yaml').is_file()
+
+
 def test_a_negative_max_messages_is_a_start_up_error(context):
     with pytest.raises(StartupError, match='max_messages: expected 0 .* got -3'):
         JointStateRecorder(context=context,

@@ -21,6 +21,7 @@ writes them to a rosbag2 directory through :class:`finger_synth.bags.writer.BagR
 ``max_messages`` > 0 ends the node after that many messages (exit code 0), for scripted runs.
 """
 
+import shutil
 import sys
 
 from finger_synth.nodes.parameters import declare_parameters
@@ -71,6 +72,7 @@ class JointStateRecorder(Node):
             try:
                 self.log = JointStateLog(value['output'])
             except OSError as error:
+                self._discard_bag()  # made by this start: a retry must not find it in the way
                 raise StartupError(f"output {value['output']!r}: {error}") from None
             self.done = False
             self.create_subscription(JointState, self.topic, self._on_state, RECORD_QOS)
@@ -97,6 +99,12 @@ class JointStateRecorder(Node):
                                        log_time_ns=receive, frame_id=record.frame_id)
         if self.max_messages and self.log.count >= self.max_messages:
             self.done = True
+
+    def _discard_bag(self):
+        if self.bag is not None:
+            self.bag.close()
+            shutil.rmtree(self.bag.path, ignore_errors=True)
+            self.bag = None
 
     def close(self):
         """Close the log and the bag (idempotent)."""

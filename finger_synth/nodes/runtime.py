@@ -60,7 +60,11 @@ def destroyed_on_failure(node):
     try:
         yield
     except BaseException:
-        node.destroy_node()
+        try:
+            node.destroy_node()
+        except Exception as cleanup:  # noqa: B902 - the start-up error is the one to report
+            node.get_logger().error(f'cleaning up after a failed start: '
+                                    f'{type(cleanup).__name__}: {cleanup}')
         raise
 
 
