@@ -137,6 +137,21 @@ def test_a_node_that_cannot_start_is_destroyed_with_what_it_had_made(context, mo
         node.get_name()
 
 
+def test_a_failing_clean_up_does_not_hide_the_start_up_error(context):
+    from finger_synth.nodes.runtime import destroyed_on_failure
+    node = rclpy.create_node('half_built', context=context)
+
+    def broken():
+        raise RuntimeError('clean-up broke')
+
+    node.destroy_node = broken
+    with pytest.raises(StartupError, match='the real reason'):
+        with destroyed_on_failure(node):
+            raise StartupError('the real reason')
+    del node.destroy_node
+    node.destroy_node()
+
+
 def test_stamps_and_transforms_convert_exactly():
     msg = JointState()
     ns_to_stamp(1_797_156_996_164_663_087, msg.header.stamp)
