@@ -248,6 +248,13 @@ def test_a_graph_that_records_nothing_stops_and_fails(model_file, tmp_path, monk
     assert f'no JointState recorded in {record} within 3 s' in stream.getvalue()
 
 
+def _graph_without_children(monkeypatch, startup_timeout_s):
+    """Return a Graph of no processes, with this start-up limit, and the time it was made."""
+    from finger_synth.tools import graph_runner
+    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', startup_timeout_s)
+    return Graph([], stream=io.StringIO()), time.monotonic()
+
+
 def _watch(graph, duration, record, write_after=None, stale=False):
     """Start ``graph.watch`` in a thread; write a line to ``record`` after ``write_after`` s."""
     if stale:
@@ -264,10 +271,7 @@ def _watch(graph, duration, record, write_after=None, stale=False):
 @pytest.mark.parametrize('duration', [None, 0.4])
 def test_a_recording_graph_runs_its_duration_from_the_first_line_or_until_stopped(
         tmp_path, monkeypatch, duration):
-    from finger_synth.tools import graph_runner
-    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 0.3)
-    graph = Graph([], stream=io.StringIO())
-    started = time.monotonic()
+    graph, started = _graph_without_children(monkeypatch, 0.3)
     watcher, stop = _watch(graph, duration, tmp_path / 'states.jsonl', write_after=0.1)
     watcher.join(timeout=1.5)
     if duration is None:
@@ -282,10 +286,7 @@ def test_a_recording_graph_runs_its_duration_from_the_first_line_or_until_stoppe
 @pytest.mark.parametrize('write_after', [None, 0.2])
 def test_a_file_left_from_an_earlier_run_counts_only_once_written_again(
         tmp_path, monkeypatch, write_after):
-    from finger_synth.tools import graph_runner
-    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 0.6)
-    graph = Graph([], stream=io.StringIO())
-    started = time.monotonic()
+    graph, started = _graph_without_children(monkeypatch, 0.6)
     watcher, _ = _watch(graph, 0.3, tmp_path / 'old.jsonl', write_after, stale=True)
     watcher.join(timeout=5.0)
     elapsed = time.monotonic() - started
@@ -297,9 +298,7 @@ def test_a_file_left_from_an_earlier_run_counts_only_once_written_again(
 
 def test_without_a_duration_a_graph_waits_for_its_first_message_until_stopped(
         tmp_path, monkeypatch):
-    from finger_synth.tools import graph_runner
-    monkeypatch.setattr(graph_runner, 'STARTUP_TIMEOUT_S', 0.2)
-    graph = Graph([], stream=io.StringIO())
+    graph, _ = _graph_without_children(monkeypatch, 0.2)
     watcher, stop = _watch(graph, None, tmp_path / 'none.jsonl')
     watcher.join(timeout=0.8)
     assert watcher.is_alive()  # e.g. --no-bridge, waiting for a replay started later
