@@ -86,7 +86,7 @@ def test_an_override_no_parameter_takes_is_warned_of_with_the_likely_name(contex
                                                                           capfd):
     node = FingerSynthNode(context=context, parameter_overrides=[
         Parameter('model_path', value=str(model_file)), Parameter('max_bodys', value=2),
-        Parameter('zzz', value=1)])
+        Parameter('zzz', value=1), Parameter('source', value='simulated')])
     try:
         warned = [line for line in capfd.readouterr().err.splitlines() if '[WARN]' in line]
         assert any("parameter 'max_bodys' is not one of this node's: ignored (did you mean "
@@ -94,6 +94,8 @@ def test_an_override_no_parameter_takes_is_warned_of_with_the_likely_name(contex
         assert any("parameter 'zzz' is not one of this node's: ignored" in line
                    and 'did you mean' not in line for line in warned), warned
         assert not any('model_path' in line or 'use_sim_time' in line for line in warned)
+        # The bridge's: a shared parameter file's '/**' section, not a typo.
+        assert not any("'source'" in line for line in warned), warned
         assert node.synthesizer.config.max_bodies == 6
     finally:
         node.destroy_node()

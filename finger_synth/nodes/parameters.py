@@ -60,11 +60,23 @@ def _override(node, name: str):
     return None if parameter is None else parameter.value
 
 
+def _names_of_every_node() -> frozenset:
+    # Imported here: the node modules import this one.
+    from finger_synth.nodes.joint_state_recorder import PARAMETERS as recorder
+    from finger_synth.nodes.replay import PARAMETERS as replay
+    from finger_synth.sources.bridge import PARAMETERS as bridge
+    from finger_synth.synthesis.parameters import PARAMETERS as synthesis
+    return frozenset().union(recorder, replay, bridge, synthesis)
+
+
 def _warn_unknown(node, table: dict) -> None:
     """Warn of overrides no parameter of ``table`` (nor rclpy's own) takes: a typo, likely."""
+    # A parameter file's '/**' section reaches every node; rclpy does not say where an
+    # override came from, so a name another node of this package takes is not warned of.
+    shared = _names_of_every_node()
     for name in sorted(getattr(node, '_parameter_overrides', {})):
         # rclpy's own (use_sim_time) are declared by now; qos_overrides.* only where used.
-        if node.has_parameter(name) or name.startswith('qos_overrides.'):
+        if node.has_parameter(name) or name.startswith('qos_overrides.') or name in shared:
             continue
         close = difflib.get_close_matches(name, table, n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else ''
