@@ -165,13 +165,18 @@ def configured_parameter(node_name: str, name: str, params_files):
     return value
 
 
+def last_override(overrides, name: str) -> str | None:
+    """Return the value of the last ``name:=value`` in ``overrides`` (as ROS takes it), or None."""
+    values = [value for key, _, value in (o.partition(':=') for o in overrides) if key == name]
+    return values[-1] if values else None
+
+
 def model_is_given(synthesis: ChildSpec) -> bool:
     """Return True when ``synthesis`` gets a non-empty model_path (override, else its files)."""
-    # The last -p override wins; graph_children puts --model's before --synth-param's.
-    overrides = [value for name, _, value in (o.partition(':=') for o in synthesis.overrides)
-                 if name == 'model_path']
-    if overrides:
-        return bool(overrides[-1])
+    # graph_children puts --model's override before --synth-param's.
+    override = last_override(synthesis.overrides, 'model_path')
+    if override is not None:
+        return bool(override)
     return bool(configured_parameter(synthesis.node_name, 'model_path', synthesis.params_files))
 
 
@@ -183,10 +188,9 @@ def model_problem(options: 'GraphOptions', synthesis: ChildSpec) -> str | None:
     recorder) had started, and the graph ended with 'synthesis exited early with code 1'.
     A relative path is taken from this process's folder, as the children are started in it.
     """
-    given = [value for name, _, value in (o.partition(':=') for o in options.synth_params)
-             if name == 'model_path']
-    if given:  # the last override wins, and --synth-param's come after --model's
-        path, named = given[-1], f'--synth-param model_path:={given[-1]}'
+    given = last_override(options.synth_params, 'model_path')
+    if given is not None:  # --synth-param's come after --model's
+        path, named = given, f'--synth-param model_path:={given}'
     elif options.model:
         path, named = options.model, f'--model {options.model}'
     else:
@@ -254,8 +258,10 @@ class GraphOptions:
     @property
     def recorded_file(self) -> str | None:
         """Return the recorder's JSON-lines file: the last ``output:=`` override wins."""
-        outputs = [o.split(':=', 1)[1] for o in self.recorder_params if o.startswith('output:=')]
-        return (outputs or [self.record])[-1] if self.record else None
+        if not self.record:
+            return None
+        output = last_override(self.recorder_params, 'output')
+        return self.record if output is None else output
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> 'GraphOptions':
