@@ -20,21 +20,39 @@ import select
 import signal
 import subprocess
 import sys
+import types
 
 import pytest
 
 pytest.importorskip('rclpy')
 from finger_synth.nodes.bench_messages import (  # noqa: E402, I100 - after the rclpy skip
     bench_messages, joint_state_stamp, StampedBytes)
+from finger_synth.nodes.endpoint_matching import matched_publishers  # noqa: E402
 from finger_synth.nodes.latency_probe import percentile_summary  # noqa: E402
 from finger_synth.tools.latency_bench import format_table, main, PROG  # noqa: E402
 import numpy as np  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
-from ros_test_support import write_synthetic_model  # noqa: E402
+from ros_test_support import wait_for, write_synthetic_model  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
 SIDES = ('left', 'right')
+
+
+def test_matched_publishers_counts_the_writers_of_a_subscription(context):
+    import rclpy
+    node = rclpy.create_node('matched_publishers_test', context=context)
+    try:
+        subscription = node.create_subscription(JointState, '/matched_test', lambda m: None, 10)
+        assert matched_publishers(node, subscription) == 0
+        node.create_publisher(JointState, '/matched_test', 10)
+        assert wait_for(lambda: matched_publishers(node, subscription) == 1)
+        # Humble's Subscription lacks get_publisher_count: the node's count of the topic's.
+        humble_like = types.SimpleNamespace(topic_name=subscription.topic_name)
+        assert matched_publishers(node, humble_like) == 1
+        assert matched_publishers(node, types.SimpleNamespace(topic_name='/nobody')) == 0
+    finally:
+        node.destroy_node()
 
 
 def test_percentile_summary_matches_numpy():

@@ -39,7 +39,7 @@ from ros_test_support import (core_estimates, start_logged_node, stop_logged_nod
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
-from finger_synth.nodes.latency_probe import wait_matched  # noqa: E402
+from finger_synth.nodes.endpoint_matching import wait_matched  # noqa: E402
 from geometry_msgs.msg import TransformStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402

@@ -73,6 +73,7 @@ def test_help_counts_only_before_ros_args():
     (['-p', 'model_path=x.npz'], "Couldn't parse parameter override rule: '-p model_path=x.npz'"),
     (['-p'], "Couldn't parse trailing -p flag"),
     (['--params-file', 'no_such.yaml'], "Couldn't parse params file"),
+    (['--bogus', '-p', 'a:=1'], 'unknown ROS argument(s) --bogus'),
 ])
 def test_an_unparsable_command_line_is_one_fatal_line_not_a_traceback(
         module, ros_args, complaint, tmp_path):

@@ -17,7 +17,9 @@ Build rosbags message objects (TF, markers, JointState) from plain arrays.
 
 The bag layer works with the pure-Python ``rosbags`` type store, never with rclpy, so that
 bags can be written and checked anywhere. Message definitions are the ROS 2 Jazzy ones; for
-the types used here they are identical to Humble's (same RIHS01 hashes).
+the types used here their fields, and so their wire format, are Humble's too (Jazzy's
+Marker.msg only adds the constant ARROW_STRIP; Humble has no RIHS01 type hashes and ignores
+them).
 """
 
 import numpy as np

@@ -45,7 +45,8 @@ def add_arguments(parser):
 def run(args):
     """Run the demo; print the summary; return 0, or 1 naming the stage that failed."""
     # DDS stays on this machine, in a domain of its own, unless the caller chose otherwise.
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from finger_synth.nodes.local_discovery import keep_discovery_local
+    keep_discovery_local()
     os.environ.setdefault('ROS_DOMAIN_ID', str(51 + os.getpid() % 51))
     for name in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
         os.environ.setdefault(name, '1')

@@ -24,7 +24,9 @@ import re
 import rclpy
 from rclpy.impl.implementation_singleton import rclpy_implementation
 
-RCLError = rclpy_implementation.RCLError  # what rcl raises for --ros-args it cannot parse
+# What rclpy raises for --ros-args it cannot parse: rcl's own parse errors, and a ROS argument
+# it does not know (``--ros-args --bogus``), which is a RuntimeError of its own in every distro.
+RCLError = (rclpy_implementation.RCLError, rclpy_implementation.UnknownROSArgsError)
 
 
 def help_requested(args) -> bool:
@@ -50,7 +52,13 @@ def own_arguments(argv: list) -> list:
 
 def ros_args_error(error: Exception) -> str:
     """Return rcl's complaint about the command line without its C source locations."""
-    text = re.sub(r',? at /\S+:\d+', '', str(error)).replace('failed to initialize rcl: ', '')
+    if isinstance(error, rclpy_implementation.UnknownROSArgsError):
+        # Its text is the Python list of the arguments rcl did not know.
+        unknown = ' '.join(re.findall(r"'((?:[^'\\]|\\.)*)'", str(error))) or str(error)
+        text = f'unknown ROS argument(s) {unknown}'
+    else:
+        text = re.sub(r',? at /\S+:\d+', '', str(error))
+        text = text.replace('failed to initialize rcl: ', '')
     return f'bad --ros-args: {text} (the forms are -p name:=value and --params-file FILE)'
 
 

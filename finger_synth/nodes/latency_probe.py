@@ -176,22 +176,3 @@ class Probe:
         result['tf_to_joint_state'] = percentile_summary(self.latencies)
         result['node_processing'] = percentile_summary(self.processing)
         return result
-
-
-def wait_matched(probe, timeout=30.0, settle=0.25) -> bool:
-    """
-    Wait until the node's /tf reader and JointState writer are matched with the probe's.
-
-    Matched, not only discovered: a writer sends nothing to a reader it has not matched yet
-    (the first frames of a loaded machine were lost that way). ``settle`` seconds more let
-    the writer's side of the match catch up with the reader's.
-    """
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        writers = [s.get_publisher_count() for s in probe.node.subscriptions
-                   if s.topic_name == '/finger_joint_states']
-        if probe.tf.get_subscription_count() > 0 and writers and min(writers) > 0:
-            time.sleep(settle)
-            return True
-        time.sleep(0.05)
-    return False

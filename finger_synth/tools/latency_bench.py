@@ -50,7 +50,9 @@ import tempfile
 import time
 
 from finger_synth.nodes.bench_messages import serialized_bench_messages, TF_LAYOUTS
-from finger_synth.nodes.latency_probe import Probe, probe_context, RATE, wait_matched
+from finger_synth.nodes.endpoint_matching import wait_matched
+from finger_synth.nodes.latency_probe import Probe, probe_context, RATE
+from finger_synth.nodes.local_discovery import keep_discovery_local
 from finger_synth.nodes.parameters import resolve_package_uri
 from finger_synth.nodes.tf_cdr import read_tf
 from finger_synth.synthesis.parameters import SetupError
@@ -245,7 +247,7 @@ def main(argv=None) -> int:
         # Before any run: a bad --json must not cost the whole benchmark.
         parser.error(f'--json {args.json}: is a folder, expected a file name')
     # Loopback only, and a domain of its own so that other graphs on the machine stay out.
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    keep_discovery_local()
     os.environ.setdefault('ROS_DOMAIN_ID', str(51 + os.getpid() % 51))  # as the demo's
     os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
     with tempfile.TemporaryDirectory() as scratch:
