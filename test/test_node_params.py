@@ -154,6 +154,34 @@ def test_a_failing_clean_up_does_not_hide_the_start_up_error(context):
     node.destroy_node()
 
 
+@pytest.mark.parametrize('signals', [1, 2])
+def test_stop_signals_during_a_failed_start_do_not_cut_its_clean_up_short(signals):
+    import os
+    import signal
+    from finger_synth.nodes.runtime import destroyed_on_failure, run_node
+    steps = []
+
+    class Failing:
+        def __init__(self):
+            self.inner = rclpy.create_node('failing_start')
+            with destroyed_on_failure(self):
+                raise StartupError('cannot start')
+
+        def get_logger(self):
+            return self.inner.get_logger()
+
+        def destroy_node(self):
+            # A user pressing Ctrl-C while the failed node closes its bag or log.
+            for _ in range(signals):
+                os.kill(os.getpid(), signal.SIGINT)
+                steps.append('signalled')
+            self.inner.destroy_node()
+            steps.append('closed')
+
+    assert run_node('failing_start', Failing, {}, args=['failing_start']) == 1
+    assert steps == ['signalled'] * signals + ['closed']
+
+
 def test_stamps_and_transforms_convert_exactly():
     msg = JointState()
     ns_to_stamp(1_797_156_996_164_663_087, msg.header.stamp)

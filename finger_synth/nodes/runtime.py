@@ -43,6 +43,11 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SPIN_TIMEOUT_S = 0.1  # how long a stop request waits at most for the spin loop to see it
 
 
+# Set while a node that failed to start is destroyed: a stop signal then only asks to stop,
+# as it does once running, so that a bag or a log being closed is not cut off half-written.
+_CLEANING_UP = threading.Event()
+
+
 class StartupError(RuntimeError):
     """A node cannot start (bad parameter, model file, bag, source); the message says why."""
 
@@ -60,11 +65,14 @@ def destroyed_on_failure(node):
     try:
         yield
     except BaseException:
+        _CLEANING_UP.set()
         try:
             node.destroy_node()
         except Exception as cleanup:  # noqa: B902 - the start-up error is the one to report
             node.get_logger().error(f'cleaning up after a failed start: '
                                     f'{type(cleanup).__name__}: {cleanup}')
+        finally:
+            _CLEANING_UP.clear()
         raise
 
 
@@ -151,7 +159,8 @@ def run_node(name: str, make_node: Callable[[], object], table: dict, args=None,
 
     def on_signal(signum, frame):
         stop.set()
-        if phase[0] == 'starting':
+        if phase[0] == 'starting' and not _CLEANING_UP.is_set():
+            phase[0] = 'stopping'  # once: a second signal must not cut the clean-up short
             raise _Stopped(signal.Signals(signum).name)
 
     previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
