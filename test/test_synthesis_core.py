@@ -107,6 +107,29 @@ def test_parse_body_frame_accepts_joint_frames_only():
     assert parse_body_frame('wrist_right_1', 'p/') is None
 
 
+# Digits str.isdigit takes but int refuses or reads as another frame, more digits than int
+# converts, and an id no body_ids parameter (int64) can name.
+ODD_BODY_NAMES = ['wrist_right_\u00b2', 'wrist_right_\u0663', 'wrist_right_' + '9' * 5000,
+                  'wrist_right_' + '9' * 30, 'wrist_right_9223372036854775808']
+
+
+@pytest.mark.parametrize('name', ODD_BODY_NAMES, ids=lambda n: repr(n[-8:]))
+def test_frame_names_without_a_plain_body_id_are_not_body_frames(name):
+    from finger_synth.sensor.tf_layout import parse_joint_frame
+    assert parse_body_frame(name) is None and parse_joint_frame(name) is None
+    assert parse_body_frame('wrist_right_9223372036854775807') == ('wrist_right', 2 ** 63 - 1)
+
+
+def test_an_odd_frame_name_does_not_cost_the_bodies_of_its_message(model):
+    frame = waving_frames(1, seed=1)[0]
+    odd = [StampedTransform(stamp_of(frame), 'kinect_sensor', name, np.zeros(3),
+                            np.array([0.0, 0.0, 0.0, 1.0])) for name in ODD_BODY_NAMES]
+    step = FingerSynthesizer(model, SynthesisConfig()).process(message(frame) + odd,
+                                                               stamp_of(frame))
+    assert [r.body_id for r in step.results] == [1]
+    assert not [n for n in step.notices if n.kind is NoticeKind.BAD_INPUT]
+
+
 def test_assembler_rebuilds_the_frame_and_ignores_other_frames():
     frame = waving_frames(3, seed=1)[2]
     assembler = FrameAssembler(required_joints=REQUIRED)

@@ -62,6 +62,25 @@ def joint_frame_name(joint: int, body_id: int, prefix: str = '') -> str:
     return f'{prefix}{SNAKE_NAMES[joint]}_{int(body_id)}'
 
 
+# The largest body id of a frame name: what a ROS integer parameter (body_ids) can name.
+MAX_FRAME_BODY_ID = 2 ** 63 - 1
+
+
+def frame_body_id(text: str) -> int | None:
+    """
+    Return the body id that ``text`` (a frame name's part after its last ``_``) spells, or None.
+
+    Only ASCII digits up to :data:`MAX_FRAME_BODY_ID` spell one: ``str.isdigit`` alone also
+    takes '²' (which ``int`` refuses) and '٣' (another frame than '3'), and ``int`` refuses
+    a string of more than 4,300 digits; either raised out of one foreign frame name and cost
+    the whole TF message, the bodies in it included.
+    """
+    if not (text.isascii() and text.isdigit()) or len(text) > len(str(MAX_FRAME_BODY_ID)):
+        return None
+    value = int(text)
+    return value if value <= MAX_FRAME_BODY_ID else None
+
+
 # The synthesis node parses the same names every frame (bounded: made-up names only evict).
 @functools.lru_cache(maxsize=4096)
 def parse_joint_frame(name: str, prefix: str = '') -> tuple[int, int] | None:
@@ -69,9 +88,8 @@ def parse_joint_frame(name: str, prefix: str = '') -> tuple[int, int] | None:
     if not name.startswith(prefix):
         return None
     joint, sep, body = name[len(prefix):].rpartition('_')
-    if not sep or joint not in _SNAKE_INDEX or not body.isdigit():
-        return None
-    return _SNAKE_INDEX[joint], int(body)
+    body_id = frame_body_id(body) if sep and joint in _SNAKE_INDEX else None
+    return None if body_id is None else (_SNAKE_INDEX[joint], body_id)
 
 
 def _valid_rows(frame: SensorFrame) -> np.ndarray:

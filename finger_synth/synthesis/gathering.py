@@ -42,7 +42,8 @@ import functools
 from typing import Iterable, NamedTuple
 
 from finger_synth.sensor.kinect import SensorFrame, SNAKE_NAMES
-from finger_synth.sensor.tf_layout import frame_from_joint_arrays, frame_from_transforms
+from finger_synth.sensor.tf_layout import (frame_body_id, frame_from_joint_arrays,
+                                           frame_from_transforms)
 
 import numpy as np
 
@@ -154,14 +155,13 @@ def parse_body_frame(name: str, prefix: str = '') -> tuple[str, int] | None:
     Split a TF frame name ``<prefix><snake_joint>_<body_id>`` into (snake_joint, body_id).
 
     Returns None for any frame that is not a body joint (wrong prefix, unknown joint, no
-    integer id).
+    body id in ASCII digits up to ``MAX_FRAME_BODY_ID``, :func:`frame_body_id`).
     """
     if not name.startswith(prefix):
         return None
     joint, sep, body = name[len(prefix):].rpartition('_')
-    if not sep or joint not in _SNAKE_SET or not body.isdigit():
-        return None
-    return joint, int(body)
+    body_id = frame_body_id(body) if sep and joint in _SNAKE_SET else None
+    return None if body_id is None else (joint, body_id)
 
 
 class FrameAssembler:
