@@ -114,7 +114,8 @@ def _body(**joint):
     (json.dumps({'bodies': [{'id': i, 'joints': {}} for i in range(MAX_BODIES + 1)]}),
      'exceed'),
     ('[' * 100000, 'exceeds'),
-    ('[' * 5000 + ']' * 5000, 'not a JSON object'),
+    ('[' * 5000 + ']' * 5000, 'not a JSON object: nested too deeply'),
+    ('{"bodies": [], "x": ' + '9' * 5000 + '}', 'not a JSON object: a number of more than'),
 ])
 def test_malformed_messages_raise_naming_the_field(message, field):
     with pytest.raises(BodyFormatError, match=field):
@@ -162,6 +163,23 @@ def test_file_errors_name_file_and_line(tmp_path):
     path.write_text('')
     with pytest.raises(SkeletonFileError, match=r'bad.jsonl: no frames'):
         read_skeleton_stream(path)
+
+
+# What json refuses with other errors than JSONDecodeError: a 5,000-digit integer (Python's
+# integer-conversion limit, a plain ValueError), deep nesting; and a header that is no object.
+@pytest.mark.parametrize('text, cause', [
+    ('{"t": 1, "x": ' + '9' * 5000 + ', "bodies": []}',
+     ':1: not a JSON object: a number of more than 4300 digits'),
+    ('{"t": 1, "bodies": ' + '[' * 60000, ':1: not a JSON object: nested too deeply'),
+    ('{"format": ' + '1' * 5000 + '}', ':1: bad header: not a JSON object: a number'),
+    ('["format"]', ':1: not a finger_synth.skeleton_stream version 1 file'),
+])
+def test_a_line_json_refuses_otherwise_names_the_file_and_line(tmp_path, text, cause):
+    path = tmp_path / 'odd.jsonl'
+    path.write_text(text + '\n' + encode_message([make_frame(1.0)]) + '\n')
+    with pytest.raises(SkeletonFileError) as info:
+        read_skeleton_stream(path)
+    assert str(info.value).startswith(f'{path}{cause}'), str(info.value)
 
 
 def test_lines_without_time_are_spaced_by_the_default_period(tmp_path):

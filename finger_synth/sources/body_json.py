@@ -144,6 +144,25 @@ def parse_body(body, time: float, where: str = 'body') -> SensorFrame:
                        tracking=tracking, body_id=body_id)
 
 
+def json_value(data: bytes):
+    """
+    Return the JSON value of ``data``, or raise BodyFormatError saying why it is none.
+
+    Besides bad UTF-8 and bad JSON, json refuses an integer of more than 4,300 digits with a
+    plain ValueError (Python's integer-conversion limit) and deep nesting with a
+    RecursionError: both are malformed input here too.
+    """
+    try:
+        return json.loads(data.decode('utf-8'))
+    except RecursionError:
+        raise BodyFormatError('not a JSON object: nested too deeply') from None
+    except ValueError as error:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        if not isinstance(error, (UnicodeDecodeError, json.JSONDecodeError)):
+            raise BodyFormatError('not a JSON object: a number of more than 4300 digits') \
+                from None
+        raise BodyFormatError(f'not a JSON object: {str(error)[:80]}') from None
+
+
 def parse_message(data) -> list[SensorFrame]:
     """
     Parse one JSON message (str or bytes) into one SensorFrame per body.
@@ -162,10 +181,7 @@ def parse_message(data) -> list[SensorFrame]:
         data = data.encode('utf-8', errors='replace')
     if len(data) > MAX_MESSAGE_BYTES:
         raise BodyFormatError(f'message of {len(data)} bytes exceeds {MAX_MESSAGE_BYTES}')
-    try:
-        message = json.loads(data.decode('utf-8'))
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as error:
-        raise BodyFormatError(f'not a JSON object: {str(error)[:80]}') from None
+    message = json_value(data)
     if not isinstance(message, dict):
         raise BodyFormatError('not a JSON object')
     t = message.get('t')

@@ -31,7 +31,8 @@ import time
 
 from finger_synth.sensor.kinect import SensorFrame
 from finger_synth.sources.base import PacedPlayback, SkeletonSource, SourceError
-from finger_synth.sources.body_json import BodyFormatError, encode_message, parse_message
+from finger_synth.sources.body_json import (BodyFormatError, encode_message, json_value,
+                                            parse_message)
 
 FORMAT_NAME = 'finger_synth.skeleton_stream'
 FORMAT_VERSION = 1
@@ -101,10 +102,11 @@ def read_skeleton_stream(path, default_period: float = 1.0 / 30.0
             continue
         if number == 1 and b'"format"' in raw:
             try:
-                header = json.loads(raw)
-            except json.JSONDecodeError as error:
+                header = json_value(raw)
+            except BodyFormatError as error:
                 raise SkeletonFileError(path, number, f'bad header: {error}') from None
-            if header.get('format') != FORMAT_NAME or header.get('version') != FORMAT_VERSION:
+            if not isinstance(header, dict) or header.get('format') != FORMAT_NAME \
+                    or header.get('version') != FORMAT_VERSION:
                 raise SkeletonFileError(path, number, f'not a {FORMAT_NAME} version '
                                         f'{FORMAT_VERSION} file: {header}')
             continue
