@@ -134,6 +134,42 @@ def test_kfold_with_more_folds_than_takes_is_refused_before_training(tmp_path, c
     assert not report_path.exists()
 
 
+def test_one_take_is_refused_naming_the_folder_and_the_blocks_protocol(tmp_path, capsys):
+    from test_learn_training import write_corpus
+    data = write_corpus(tmp_path / 'data', n_takes=1, seed=0)
+    assert cli.main(['evaluate', str(data), '--report', str(tmp_path / 'r.json'),
+                     '--quiet']) == 2
+    assert capsys.readouterr().err == (
+        f'evaluate: error: {data}: --protocol loo needs at least 2 takes, got 1 '
+        '(--protocol blocks:K cuts each take into K blocks)\n')
+
+
+def test_inner_tuning_on_folds_of_one_training_take_is_refused(tmp_path, capsys):
+    # It trained the first fold's model, then raised TrainingDataError out of the tuner.
+    from test_learn_training import write_corpus
+    data = write_corpus(tmp_path / 'data', n_takes=2, seed=0)
+    report_path = tmp_path / 'r.json'
+    assert cli.main(['evaluate', str(data), '--report', str(report_path), '--quiet']) == 2
+    assert capsys.readouterr().err == (
+        'evaluate: error: --tune inner: a fold of --protocol loo trains on 1 take, its inner '
+        'folds need at least 2 (more takes or blocks, or --tune none)\n')
+    assert not report_path.exists()
+
+
+@pytest.mark.parametrize('option, value, minimum', [
+    ('--inner-folds', '1', 2), ('--inner-folds', '-1', 2), ('--inner-rounds', '0', 1),
+    ('--inner-rounds', '-1', 1)])
+def test_inner_fold_counts_are_checked_by_argparse(tmp_path, capsys, option, value, minimum):
+    # 0 folds raised numpy's 'number sections must be larger than 0' after loading; -1 rounds
+    # dropped the last inner fold and 0 ran them all.
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(['evaluate', str(tmp_path), '--report', str(tmp_path / 'r.json'), option,
+                  value])
+    assert stopped.value.code == 2
+    assert (f'argument {option}: expected an integer >= {minimum}, got {value!r}'
+            in capsys.readouterr().err)
+
+
 def _parsers():
     parser = cli.build_parser()
     subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

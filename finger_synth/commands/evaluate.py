@@ -19,8 +19,8 @@ import os
 from pathlib import Path
 import sys
 
-from finger_synth.commands.outputs import (fail, int_at_least, prepare_outputs, skeleton_spec,
-                                           write_json)
+from finger_synth.commands.outputs import (fail, int_at_least, positive_int, prepare_outputs,
+                                           skeleton_spec, write_json)
 
 HELP = ('cross-validate the paper variant and baselines (leave one take out, k folds or '
         'blocks of takes): rates, finger error, smoothness (REPORT.json)')
@@ -53,9 +53,9 @@ def add_arguments(parser):
     parser.add_argument('--tune', choices=('none', 'inner'), default='inner',
                         help="'inner': choose our settings per fold by inner cross-validation "
                              "on the training takes (default); 'none': use the defaults")
-    parser.add_argument('--inner-folds', type=int, default=3,
+    parser.add_argument('--inner-folds', type=int_at_least(2), default=3,
                         help="inner folds over each outer fold's training takes (default 3)")
-    parser.add_argument('--inner-rounds', type=int, default=1,
+    parser.add_argument('--inner-rounds', type=positive_int, default=1,
                         help='how many inner folds to run (default 1: one hold-out split; '
                              'set to --inner-folds for full inner cross-validation)')
     parser.add_argument('--no-baselines', action='store_true',
@@ -119,7 +119,15 @@ def run(args):
     except ValueError as error:
         return fail('evaluate', error)
     if len(takes) < 2 and sources is None:
-        return fail('evaluate', f'need at least 2 takes, got {len(takes)}')
+        return fail('evaluate', f'{", ".join(map(str, args.data_dirs))}: --protocol '
+                                f'{args.protocol} needs at least 2 takes, got {len(takes)} '
+                                '(--protocol blocks:K cuts each take into K blocks)')
+    fewest = min((len(train) for train, _ in folds), default=0)
+    if args.tune == 'inner' and fewest < 2:
+        # The inner cross-validation splits a fold's training takes: one take cannot be split.
+        return fail('evaluate', f'--tune inner: a fold of --protocol {args.protocol} trains on '
+                                f'{fewest} take, its inner folds need at least 2 (more takes '
+                                'or blocks, or --tune none)')
     noise = SensorNoise() if args.sensor_noise == 'kinect' else SensorNoise.none()
     tuner = None
     if args.tune == 'inner':
