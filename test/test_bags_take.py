@@ -166,6 +166,17 @@ def test_bag_command_writes_sqlite3_and_reports_errors(take, tmp_path, capsys):
     assert err == f'bag: error: {out_dir}: exists already (the bag directory must be new)\n'
 
 
+@pytest.mark.parametrize('start', ['2147483647', '1e30'])  # the last frame's, the first's
+def test_stamps_past_2038_are_refused_before_the_bag_exists(take, tmp_path, capsys, start):
+    # builtin_interfaces/Time has int32 seconds: rosbags raised struct.error half-way through.
+    out_dir = tmp_path / 'late'
+    assert cli_main(['bag', '--take', str(take), '--out', str(out_dir),
+                     '--start-stamp', start]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('bag: error: stamp ') and 'past 2038-01-19T03:14:07Z' in err, err
+    assert 'Traceback' not in err and not out_dir.exists()
+
+
 def test_bag_recorder_names_an_existing_directory_once(tmp_path):
     with pytest.raises(BagError) as error:
         BagRecorder(tmp_path)

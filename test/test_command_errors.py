@@ -170,6 +170,28 @@ def test_inner_fold_counts_are_checked_by_argparse(tmp_path, capsys, option, val
             in capsys.readouterr().err)
 
 
+@pytest.mark.parametrize('command, option, value, expected', [
+    ('bench', '--frames-per-segment', '0', 'an integer >= 1'),
+    ('bench', '--hand-features', '-1', 'an integer >= 1'),
+    ('bench', '--frames', '0', 'an integer >= 1'),
+    ('bench', '--reference-frames', '-1', 'an integer >= 1'),
+    ('bench', '--reference-seconds', '0', 'a finite number > 0'),
+    ('bench', '--reference-seconds', 'nan', 'a finite number > 0'),
+    ('bag TAKE OUT', '--start-stamp', 'nan', 'a finite number >= 0'),
+    ('bag TAKE OUT', '--start-stamp', '-1', 'a finite number >= 0'),
+    ('bag TAKE OUT', '--scale', '-1', 'a finite number > 0'),
+    ('bag TAKE OUT', '--scale', 'inf', 'a finite number > 0')])
+def test_numeric_options_are_checked_by_argparse(capsys, command, option, value, expected):
+    # bench took --frames 0 and timed nothing, raised numpy errors on --hand-features -1;
+    # bag said 'cannot convert float NaN to integer' for --start-stamp nan.
+    argv = command.replace('TAKE', '--take t.bvh').replace('OUT', '--out b').split()
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(argv + [option, value])
+    assert stopped.value.code == 2
+    assert (f'argument {option}: expected {expected}, got {value!r}'
+            in capsys.readouterr().err)
+
+
 def _parsers():
     parser = cli.build_parser()
     subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -52,11 +52,19 @@ MARKER_ADD = 0
 MARKER_DELETEALL = 3
 
 
+# builtin_interfaces/Time holds int32 seconds: the last stamp it can carry (2038-01-19).
+MAX_STAMP_NS = (2 ** 31 - 1) * 1_000_000_000 + 999_999_999
+
+
 def time_msg(stamp_ns):
-    """Return a ``builtin_interfaces/Time`` for ``stamp_ns`` (int, nanoseconds, >= 0)."""
+    """Return a ``builtin_interfaces/Time`` for ``stamp_ns`` (int, 0 to MAX_STAMP_NS ns)."""
     stamp_ns = int(stamp_ns)
     if stamp_ns < 0:
         raise ValueError(f'stamp must be >= 0 ns, got {stamp_ns}')
+    if stamp_ns > MAX_STAMP_NS:
+        # Serialising it raised struct.error ('argument out of range') from deep in rosbags.
+        raise ValueError(f'stamp {stamp_ns / 1e9:.3f} s is past 2038-01-19T03:14:07Z, the '
+                         'last one builtin_interfaces/Time (int32 seconds) holds')
     return _Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
 
 

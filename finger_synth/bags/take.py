@@ -145,6 +145,9 @@ def write_take_bag(out_dir, sensor, truth_times, truth, storage='mcap',
     body_frame = joint_frame_name(JOINT_INDEX['SpineBase'], sensor.body_id)
 
     events = _bag_events(start_stamp_ns, sensor.times, truth_times, extra_joint_states)
+    # Every stamp a Time can hold, checked before the bag exists (not half a bag left behind).
+    for stamp_ns in (start_stamp_ns, events[-1][0] if events else start_stamp_ns):
+        messages.time_msg(stamp_ns)
     with BagRecorder(out_dir, storage) as bag:
         static = [mount_transform(world_frame, sensor_frame, mount_xyz, mount_rpy)]
         static += hand_mount_transforms(sensor_frame, sensor.body_id)

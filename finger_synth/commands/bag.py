@@ -16,7 +16,8 @@
 
 from pathlib import Path
 
-from finger_synth.commands.outputs import fail, int_at_least, prepare_outputs, skeleton_spec
+from finger_synth.commands.outputs import (fail, finite_float, int_at_least, prepare_outputs,
+                                           skeleton_spec)
 
 # Heavy modules are imported in run(), so that ``--help`` stays fast.
 STORAGES = ('mcap', 'sqlite3')
@@ -33,7 +34,7 @@ def add_arguments(parser):
                              'created)')
     parser.add_argument('--storage', choices=sorted(STORAGES), default='mcap',
                         help='rosbag2 storage plugin (default: mcap)')
-    parser.add_argument('--scale', type=float, default=None,
+    parser.add_argument('--scale', type=finite_float(0, inclusive=False), default=None,
                         help='BVH unit scale, e.g. 0.01 for centimetres (default: detect)')
     parser.add_argument('--mapping', type=skeleton_spec, default=None,
                         help="skeleton mapping: preset ('vicon', 'mixamo') or YAML file "
@@ -44,9 +45,10 @@ def add_arguments(parser):
                         help='a perfect sensor: no noise, no dropouts')
     parser.add_argument('--sensor-frame', default='kinect_sensor',
                         help='parent frame of the skeleton frames (default: kinect_sensor)')
-    parser.add_argument('--start-stamp', type=float, default=DEFAULT_START_STAMP_S,
-                        metavar='SECONDS', help='stamp of the first frame (default: '
-                        '2026-01-01T00:00:00Z)')
+    parser.add_argument('--start-stamp', type=finite_float(0),
+                        default=DEFAULT_START_STAMP_S, metavar='SECONDS',
+                        help='stamp of the first frame, seconds since 1970 up to 2038-01-19 '
+                             '(default: 2026-01-01T00:00:00Z)')
 
 
 def run(args):

@@ -21,8 +21,8 @@
 import os
 import tempfile
 
-from finger_synth.commands.outputs import (fail, int_at_least, positive_int, prepare_outputs,
-                                           write_json)
+from finger_synth.commands.outputs import (fail, finite_float, int_at_least, positive_int,
+                                           prepare_outputs, write_json)
 
 HELP = ('measure per-frame filter cost against number of segments (paper table 2), or with '
         '--train the training time and memory')
@@ -49,16 +49,17 @@ def add_arguments(parser):
     parser.add_argument('--large-segments', default=DEFAULT_LARGE,
                         help='sizes run by finger_synth only; "" for none '
                              '(default %(default)s)')
-    parser.add_argument('--frames-per-segment', type=int, default=20,
+    parser.add_argument('--frames-per-segment', type=positive_int, default=20,
                         help='frame-states per sub-model (default %(default)s)')
-    parser.add_argument('--hand-features', type=int, default=20,
+    parser.add_argument('--hand-features', type=positive_int, default=20,
                         help='hand features per frame (default %(default)s, as the default '
                              'feature specification)')
-    parser.add_argument('--frames', type=int, default=300,
+    parser.add_argument('--frames', type=positive_int, default=300,
                         help='frames timed per size for finger_synth (default %(default)s)')
-    parser.add_argument('--reference-frames', type=int, default=20,
+    parser.add_argument('--reference-frames', type=positive_int, default=20,
                         help='frames timed per size for each reference (default %(default)s)')
-    parser.add_argument('--reference-seconds', type=float, default=15.0,
+    parser.add_argument('--reference-seconds', type=finite_float(0, inclusive=False),
+                        default=15.0,
                         help='time budget per reference and size (default %(default)s)')
     parser.add_argument('--exact', action='store_true',
                         help='run finger_synth without pruning (prune_threshold=0, '

@@ -16,6 +16,7 @@
 
 import argparse
 import json
+import math
 from pathlib import Path
 import sys
 
@@ -46,6 +47,27 @@ def int_at_least(minimum):
 
 
 positive_int = int_at_least(1)
+
+
+def finite_float(minimum, inclusive=True):
+    """
+    Return an argparse ``type=`` that reads a finite number >= ``minimum`` (> when not inclusive).
+
+    As :func:`int_at_least`, a usage error naming the option: float() alone takes 'nan',
+    'inf' and negative numbers, which then fail deep in the work or not at all.
+    """
+    bound = f'{">=" if inclusive else ">"} {minimum:g}'
+
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value) or value < minimum or (value == minimum and not inclusive):
+            raise argparse.ArgumentTypeError(f'expected a finite number {bound}, got {text!r}')
+        return value
+
+    return parse
 
 
 def skeleton_spec(text):
