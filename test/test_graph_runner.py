@@ -115,6 +115,18 @@ def test_no_model_is_refused_before_any_node_starts(capsys):
     assert 'finger_synth_graph: error: --model is required' in err and '[FATAL]' not in err
 
 
+@pytest.mark.parametrize('duration', ['nan', 'inf', '0', '-1'])
+def test_a_duration_that_never_or_already_ended_is_refused_before_any_node_starts(
+        model_file, capsys, duration):
+    # nan ran until killed; 0 and -1 started the graph only to stop it, with exit status 0.
+    with pytest.raises(SystemExit) as exit_info:
+        main(['--model', str(model_file), '--no-bridge', '--duration', duration])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert (f'argument --duration: expected a finite number of seconds > 0, got {duration}\n'
+            in err) and '[finger_synth_graph]' not in err
+
+
 def test_a_model_that_is_no_file_is_refused_before_any_node_starts(model_file, tmp_path):
     missing = tmp_path / 'nope.npz'
     (tmp_path / 'any.yaml').write_text(f'/**:\n  ros__parameters:\n    model_path: {missing}\n')

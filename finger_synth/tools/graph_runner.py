@@ -473,6 +473,9 @@ def main(argv=None) -> int:
     """Console script entry point."""
     parser = build_parser()
     options = GraphOptions.from_args(parser.parse_args(argv))
+    if options.duration is not None and not 0 < options.duration < float('inf'):  # nan: never
+        parser.error(f'argument --duration: expected a finite number of seconds > 0, got '
+                     f'{options.duration:g}')
     try:
         children = graph_children(options)
         synthesis = next(child for child in children if child.name == 'synthesis')
@@ -486,12 +489,8 @@ def main(argv=None) -> int:
         print(f'finger_synth_graph: {error}', file=sys.stderr)
         return 2
     stop_event = threading.Event()
-
-    def request_stop(signum, frame):
-        stop_event.set()
-
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, request_stop)
+        signal.signal(sig, lambda signum, frame: stop_event.set())
     return run_graph(children, options.duration, stop_event=stop_event,
                      record=options.recorded_file)
 
