@@ -73,10 +73,13 @@ def test_stamp_policy_follows_time_mode_and_the_sources_time_base():
 def test_polled_frames_group_per_sensor_frame_up_to_max_bodies():
     frames = [frame(1.0, b) for b in (1, 2, 3)] + [frame(2.0, 1)] + [frame(float('nan'), 4),
                                                                      frame(float('nan'), 5)]
-    groups = group_by_time(frames, max_bodies=2)
+    left_out = []
+    groups = group_by_time(frames, max_bodies=2, left_out=left_out.append)
     firsts = [(t, [f.body_id for f in fs]) for t, fs in groups[:2]]
     assert firsts == [(1.0, [1, 2]), (2.0, [1])]
     assert [[f.body_id for f in fs] for _, fs in groups[2:]] == [[4], [5]]
+    # The bridge warns of these (throttled); they were left out without a word.
+    assert left_out == ['body 3: more than max_bodies 2 bodies in one sensor frame: left out']
 
 
 def test_body_registry_forgets_quiet_bodies_and_bounds_how_many_it_holds():

@@ -40,9 +40,9 @@ it runs backwards or drifts over ``max_clock_offset`` from now(); clockless sour
 json_stream without ``t``) are stamped with now() on receipt, and azure_kinect keeps the
 driver's stamps; ``receipt`` stamps everything with now(). Every decision (parameters,
 source, stamps, grouping per sensor frame, bodies held and freed) is in sources.bridge, the
-layout in :mod:`finger_synth.sensor.tf_layout`; this node converts and publishes. Bad
-input is dropped with a throttled warning; the node exits with code 1 only when its source
-cannot start (bad parameter, unreadable file, port in use).
+layout in :mod:`finger_synth.sensor.tf_layout`; this node converts and publishes. Bad input
+(and bodies beyond ``max_bodies``) is dropped with a throttled warning; the node exits with
+code 1 only when its source cannot start (bad parameter, unreadable file, port in use).
 """
 
 import sys
@@ -153,8 +153,8 @@ class KinectBridge(Node):
         now = self.get_clock().now().nanoseconds * 1e-9
         due = self._markers is not None and self._marker_gate.due(now)
         markers = MarkerArray() if due else None
-        for sensor_time, bodies in group_by_time(frames, self.values['max_bodies']):
-            stamp = Time(nanoseconds=round(self.stamper.stamp(sensor_time, now) * 1e9)).to_msg()
+        for when, bodies in group_by_time(frames, self.values['max_bodies'], self.throttle.drop):
+            stamp = Time(nanoseconds=round(self.stamper.stamp(when, now) * 1e9)).to_msg()
             transforms, tracking = [], []
             for frame in bodies:
                 for evicted in self.bodies.seen(frame.body_id, now):

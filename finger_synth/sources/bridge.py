@@ -268,18 +268,23 @@ class FrameStamper:
         return self.clock.stamp(sensor_time, now)
 
 
-def group_by_time(frames, max_bodies: int) -> list:
+def group_by_time(frames, max_bodies: int, left_out=None) -> list:
     """
     Split polled frames into sensor frames: ``[(time, [frame, ...]), ...]`` in poll order.
 
-    Each group holds at most ``max_bodies`` bodies (the first ones polled); frames with a NaN
-    time (sources without a clock) form one group each, as NaN equals nothing.
+    Each group holds at most ``max_bodies`` bodies (the first ones polled); ``left_out(text)``,
+    when given, is told of each body beyond them (the bridge's drop warning; they went
+    unpublished without a word). Frames with a NaN time (sources without a clock) form one
+    group each, as NaN equals nothing.
     """
     groups = {}
     for frame in frames:
         bodies = groups.setdefault(frame.time, [])
         if len(bodies) < max_bodies:
             bodies.append(frame)
+        elif left_out is not None:
+            left_out(f'body {frame.body_id}: more than max_bodies {max_bodies} bodies in one '
+                     'sensor frame: left out')
     return list(groups.items())
 
 
