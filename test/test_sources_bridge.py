@@ -113,7 +113,12 @@ def test_parameters_and_source_choice_name_what_is_wrong(tmp_path):
                              ({'mount_rpy': [0.0, float('nan'), 0.0]}, 'mount_rpy'),
                              ({'sensor_frame': ''}, 'sensor_frame'),
                              ({'marker_rate': 0.0}, 'marker_rate'),
-                             ({'max_bodies': 0}, 'max_bodies')):
+                             ({'max_bodies': 0}, 'max_bodies'),
+                             ({'max_clock_offset': -1.0}, 'max_clock_offset'),
+                             ({'bvh_scale': 0.0}, 'bvh_scale'),
+                             ({'bvh_scale': float('nan')}, 'bvh_scale'),
+                             ({'warn_period': -1.0}, 'warn_period'),
+                             ({'hand_body_ids': [1, -1]}, 'hand_body_ids')):
         with pytest.raises(SourceError, match=message):
             check_parameters(defaults(**changes))
     with pytest.raises(SourceError, match="source 'file': parameter file_path is empty"):

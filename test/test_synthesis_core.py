@@ -529,12 +529,22 @@ def test_bad_urdf_names_the_file(tmp_path):
 
 def test_config_refuses_bad_values_and_models_without_the_hand(model):
     for kwargs in ({'hands': 'three'}, {'estimator_output': 'best'}, {'lost_timeout': 0.0},
-                   {'drop_timeout': 0.1, 'lost_timeout': 0.2}, {'max_bodies': 0}):
+                   {'drop_timeout': 0.1, 'lost_timeout': 0.2}, {'max_bodies': 0},
+                   {'body_ids': (1, -1)}):
         with pytest.raises(ValueError):
             SynthesisConfig(**kwargs)
     one_handed = dataclasses.replace(model, hands={'left': model.hands['left']})
     with pytest.raises(ValueError, match='no right hand'):
         FingerSynthesizer(one_handed, SynthesisConfig(hands='both'))
+
+
+@pytest.mark.parametrize('period', [-1.0, float('nan'), float('inf')])
+def test_a_warn_period_that_cannot_throttle_is_refused_by_name(period):
+    from finger_synth.synthesis.parameters import config_from_parameters, PARAMETERS
+    values = dict({name: default for name, (default, _) in PARAMETERS.items()},
+                  body_ids=[], warn_period=period)
+    with pytest.raises(ValueError, match='warn_period must be a finite number >= 0 s'):
+        config_from_parameters(values, 'both', {})
 
 
 def test_status_fields_report_the_estimate(model):

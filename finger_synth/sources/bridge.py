@@ -96,6 +96,17 @@ def check_parameters(v: dict) -> None:
         raise SourceError(f"parameter marker_rate must be > 0 Hz, got {v['marker_rate']}")
     if v['max_bodies'] < 1:
         raise SourceError(f"parameter max_bodies must be >= 1, got {v['max_bodies']}")
+    # nan and negatives passed: the clock re-anchored every frame, warnings went unthrottled,
+    # a zero scale collapsed the take, a negative id named a frame no reader takes.
+    for name in ('max_clock_offset', 'bvh_scale'):
+        if not 0 < v[name] < math.inf:
+            raise SourceError(f'parameter {name} must be a finite number > 0, got {v[name]}')
+    if not 0 <= v['warn_period'] < math.inf:
+        raise SourceError('parameter warn_period must be a finite number >= 0 s, got '
+                          f"{v['warn_period']}")
+    if any(b < 0 for b in v['hand_body_ids']):
+        raise SourceError('parameter hand_body_ids must be ids >= 0, got '
+                          f"{list(v['hand_body_ids'])}")
 
 
 def make_source(v: dict, warn=None, provide_take=None):

@@ -21,6 +21,8 @@ turns the declared values into a :class:`~finger_synth.synthesis.synthesizer.Syn
 and :func:`resolve_hands` decides which hands a model can give.
 """
 
+import math
+
 from finger_synth.learn.estimator import OUTPUT_MODES
 from finger_synth.learn.model_file import load_model
 from finger_synth.learn.readout_defaults import READOUT, regression_mode, REGRESSION_MODES
@@ -101,6 +103,9 @@ def config_from_parameters(values: dict, hands: str, joint_limits: dict) -> Synt
     """
     if not values['fallback_rate'] > 0:
         raise ValueError(f"fallback_rate must be > 0 Hz, got {values['fallback_rate']}")
+    if not 0 <= values['warn_period'] < math.inf:  # nan or < 0: every warning went out
+        raise ValueError('warn_period must be a finite number >= 0 s, got '
+                         f"{values['warn_period']}")
     shaper = ShaperConfig(fallback=values['fallback'],
                           fallback_time_constant=values['fallback_time_constant'],
                           smoothing_time_constant=values['smoothing_time_constant'],

@@ -109,6 +109,8 @@ class SynthesisConfig:
         if self.max_bodies < 1:
             raise ValueError(f'max_bodies must be >= 1, got {self.max_bodies}')
         self.body_ids = tuple(int(b) for b in self.body_ids)
+        if any(b < 0 for b in self.body_ids):  # no frame name carries one: nothing followed
+            raise ValueError(f'body_ids must be ids >= 0, got {list(self.body_ids)}')
 
     @property
     def sides(self) -> tuple:
