@@ -234,6 +234,8 @@ def _labels_error(tmp_path, text, corpus):
      'labels.csv:2: start_frame: not an integer'),
     ('file,class,start_frame,end_frame\ntake00,wave,1,3\ntake00,wave,5,2\n',
      'labels.csv:3: end_frame: need 0 <= start_frame'),
+    ('file,class,start_frame,end_frame\ntake00,wave,-5,20\n',
+     'labels.csv:2: start_frame: need 0 <= start_frame <= end_frame, got -5, 20'),
     ('file,class,start_frame,end_frame\ntake00,,1,3\n,wave,1,3\n', 'labels.csv:3: file: empty'),
     ('file,class,start_frame,end_frame\nother.bvh,wave,1,3\n',
      "labels.csv:2: file: take 'other' is not in the directory"),

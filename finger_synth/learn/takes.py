@@ -201,8 +201,10 @@ def read_label_rows(path):
                                                 f'{text!r}') from None
                 start, end = frames
                 if start < 0 or end < start:
-                    raise TrainingDataError(f'{where}: end_frame: need 0 <= start_frame <= '
-                                            f'end_frame, got {start}, {end}')
+                    # A negative start is the start's fault; it was blamed on end_frame.
+                    raise TrainingDataError(f"{where}: {'start' if start < 0 else 'end'}_frame: "
+                                            f'need 0 <= start_frame <= end_frame, got {start}, '
+                                            f'{end}')
                 stem = name[:-4] if name.lower().endswith('.bvh') else name
                 rows.append(LabelRow(stem, label, start, end, where))
     except OSError as error:
