@@ -96,6 +96,17 @@ def check_parameters(v: dict) -> None:
         raise SourceError(f"parameter marker_rate must be > 0 Hz, got {v['marker_rate']}")
     if v['max_bodies'] < 1:
         raise SourceError(f"parameter max_bodies must be >= 1, got {v['max_bodies']}")
+    # nan and negatives passed: the clock re-anchored every frame, warnings went unthrottled,
+    # a zero scale collapsed the take, a negative id named a frame no reader takes.
+    for name in ('max_clock_offset', 'bvh_scale'):
+        if not 0 < v[name] < math.inf:
+            raise SourceError(f'parameter {name} must be a finite number > 0, got {v[name]}')
+    if not 0 <= v['warn_period'] < math.inf:
+        raise SourceError('parameter warn_period must be a finite number >= 0 s, got '
+                          f"{v['warn_period']}")
+    if any(b < 0 for b in v['hand_body_ids']):
+        raise SourceError('parameter hand_body_ids must be ids >= 0, got '
+                          f"{list(v['hand_body_ids'])}")
 
 
 def make_source(v: dict, warn=None, provide_take=None):
@@ -268,18 +279,23 @@ class FrameStamper:
         return self.clock.stamp(sensor_time, now)
 
 
-def group_by_time(frames, max_bodies: int) -> list:
+def group_by_time(frames, max_bodies: int, left_out=None) -> list:
     """
     Split polled frames into sensor frames: ``[(time, [frame, ...]), ...]`` in poll order.
 
-    Each group holds at most ``max_bodies`` bodies (the first ones polled); frames with a NaN
-    time (sources without a clock) form one group each, as NaN equals nothing.
+    Each group holds at most ``max_bodies`` bodies (the first ones polled); ``left_out(text)``,
+    when given, is told of each body beyond them (the bridge's drop warning; they went
+    unpublished without a word). Frames with a NaN time (sources without a clock) form one
+    group each, as NaN equals nothing.
     """
     groups = {}
     for frame in frames:
         bodies = groups.setdefault(frame.time, [])
         if len(bodies) < max_bodies:
             bodies.append(frame)
+        elif left_out is not None:
+            left_out(f'body {frame.body_id}: more than max_bodies {max_bodies} bodies in one '
+                     'sensor frame: left out')
     return list(groups.items())
 
 
