@@ -119,3 +119,23 @@ def test_python_osc_warnings_are_throttled_like_the_bridges_own(tmp_path):
     flood = [line for line in output.splitlines() if 'Could not identify content type' in line]
     assert len(flood) <= 1, f'{len(flood)} python-osc lines, e.g. {flood[:2]}'
     assert len(flood) == 1 and 'python-osc' in flood[0], output[-2000:]
+
+
+def test_the_end_of_a_burst_of_bad_packets_is_logged_once_its_period_is_over(tmp_path):
+    port = free_port(socket.SOCK_DGRAM)
+    process = start_bridge(tmp_path, 'burst', {'source': 'json_stream', 'protocol': 'udp',
+                                               'port': port, 'warn_period': 1.0})
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            for k in range(5):
+                sock.sendto(f'not json {k}\n'.encode(), ('127.0.0.1', port))
+        # Nothing more arrives: only the bridge's own timer can say what the burst held back.
+        assert wait_for(lambda: 'dropped 4 inputs' in Path(process.log.name).read_text(),
+                        timeout=10.0)
+    finally:
+        output = stop(process)
+    assert process.returncode == 0, output
+    drops = [line for line in output.splitlines() if 'dropped' in line]
+    assert len(drops) == 2, output[-2000:]
+    assert 'dropped an input:' in drops[0]
+    assert 'dropped 4 inputs since the last report; latest: not a JSON object' in drops[1], drops

@@ -52,4 +52,28 @@ def test_drop_counts_everything_and_reports_once_per_period():
     clock.now += 5.0
     assert throttle.drop('d')
     assert throttle.dropped == 4
-    assert 'dropped 1' in messages[0] and 'dropped 3' in messages[1] and 'd' in messages[1]
+    assert messages == ['dropped an input: a',
+                        'dropped 3 inputs since the last report; latest: d']
+
+
+def test_flush_logs_what_a_burst_held_back_once_its_period_is_over():
+    clock, messages = FakeClock(), []
+    throttle = LogThrottle(2.0, messages.append, clock)
+    throttle.drop('first')
+    throttle.drop('second')
+    throttle.drop('third')
+    throttle.report('nan', 'NaN in body 1')
+    throttle.report('nan', 'NaN in body 2')
+    throttle.report('quiet', 'once')
+    clock.now += 1.0
+    assert throttle.flush() == 0  # within the period: still held
+    clock.now += 1.0
+    assert throttle.flush() == 2
+    assert messages[-2:] == ['dropped 2 inputs since the last report; latest: third',
+                             'NaN in body 2']
+    assert throttle.flush() == 0 and len(messages) == 5  # nothing held twice
+    # The summary restarted the period: a drop right after it is held again.
+    assert not throttle.drop('fourth')
+    clock.now += 2.0
+    assert throttle.flush() == 1 and messages[-1] == 'dropped an input: fourth'
+    assert throttle.dropped == 4

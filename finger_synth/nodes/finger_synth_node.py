@@ -26,8 +26,7 @@ most ``status_rate`` times a second per body and on every mode change
 All the logic is in :mod:`finger_synth.synthesis` (no ROS there; parameters, model loading and
 the hands fallback in :mod:`finger_synth.synthesis.parameters`); this node converts messages,
 sets a timer to when quiet bodies are due (:mod:`~finger_synth.nodes.due_timer`), logs
-(throttled) and publishes. What cannot start (a model file, a parameter) ends it at start-up
-with exit code 1.
+(throttled) and publishes. What cannot start (model file, parameter) exits with code 1.
 """
 
 import sys
@@ -128,6 +127,7 @@ class FingerSynthNode(Node):
         else:
             self._finish(step, statuses)
         self._schedule_tick(now_ns, sooner_only)
+        self._throttle.flush()  # what a burst of bad input held back, once its period is over
 
     def _schedule_tick(self, now_ns: int, sooner_only: bool):
         due_ns = now_ns + self._fallback_ns  # if the synthesizer cannot say

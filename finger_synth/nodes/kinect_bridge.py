@@ -31,18 +31,16 @@ Per sensor frame (all messages with the sensor frame's stamp):
 Once, on ``/tf_static`` (transient local, depth 1, one message): the sensor mount
 ``<mount_parent_frame> -> <sensor_frame>`` and, for each id k in ``hand_body_ids``, the hand
 URDF attachment ``<sensor_frame> -> body_k/hands_root``, ``<prefix>wrist_left_k ->
-body_k/lh_mount`` and ``<prefix>wrist_right_k -> body_k/rh_mount`` (identity; see
-urdf/hands.urdf).
+body_k/lh_mount`` and ``<prefix>wrist_right_k -> body_k/rh_mount`` (identity; urdf/hands.urdf).
 
 Stamps (``time_mode``): ``sensor`` keeps the source's own clock, anchored to ROS time at the
 first frame (lowered onto one more than 1 ms earlier in the first second), re-anchored when
 it runs backwards or drifts over ``max_clock_offset`` from now(); clockless sources (osc,
 json_stream without ``t``) are stamped with now() on receipt, and azure_kinect keeps the
-driver's stamps; ``receipt`` stamps everything with now(). Every decision (parameters,
-source, stamps, grouping per sensor frame, bodies held and freed) is in sources.bridge, the
-layout in :mod:`finger_synth.sensor.tf_layout`; this node converts and publishes. Bad input
-(and bodies beyond ``max_bodies``) is dropped with a throttled warning; the node exits with
-code 1 only when its source cannot start (bad parameter, unreadable file, port in use).
+driver's stamps; ``receipt`` stamps everything with now(). Decisions are in sources.bridge,
+the layout in :mod:`finger_synth.sensor.tf_layout`; this node converts and publishes. Bad
+input (and bodies beyond ``max_bodies``) is dropped with a throttled warning; the node exits
+with code 1 only when its source cannot start (bad parameter, unreadable file, port in use).
 """
 
 import sys
@@ -128,6 +126,8 @@ class KinectBridge(Node):
 
     # -- frames ---------------------------------------------------------------------------
     def _on_timer(self) -> None:
+        for throttle in (self.throttle, self.source.throttle):
+            throttle.flush()  # what a burst of bad input held back, once its period is over
         try:
             frames = self.source.poll()
         except Exception as error:  # noqa: B902 - a source fault must not end the node

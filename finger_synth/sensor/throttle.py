@@ -16,8 +16,10 @@
 Per-key log throttling, for the input faults of the sources and the synthesis node alike.
 
 The first report of a kind goes out; repeats within a period are counted and summarised with
-the next one that goes out. It lives beside the sensor model because both layers that meet
-sensor input (``sources`` and ``synthesis``) may import ``sensor`` and not each other.
+the next one that goes out, or by :meth:`LogThrottle.flush` once the period is over when no
+next one comes (the end of a burst of bad input is not lost). It lives beside the sensor
+model because both layers that meet sensor input (``sources`` and ``synthesis``) may import
+``sensor`` and not each other.
 """
 
 import threading
@@ -56,6 +58,7 @@ class LogThrottle:
         self.dropped = 0
         self._last: dict = {}
         self._suppressed: dict = {}
+        self._latest: dict = {}  # key: the latest suppressed text (report) or reason (drop)
         self._lock = threading.Lock()
 
     def check(self, key: Hashable, now: float | None = None) -> int | None:
@@ -71,23 +74,43 @@ class LogThrottle:
 
     def report(self, key: Hashable, text: str) -> bool:
         """Log ``text`` unless a report of ``key`` went out within the period; True if logged."""
-        suppressed = self.check(key)
-        if suppressed is None:
-            return False
-        if suppressed:
-            text += f' ({suppressed} more like this since the last report)'
-        if self.warn is not None:
-            self.warn(text)
-        return True
+        return self._emit(key, text, self.check(key))
 
     def drop(self, reason: str) -> bool:
         """Count one dropped input and report it (throttled); True when this call logged."""
         with self._lock:
             self.dropped += 1
-        suppressed = self.check(DROPPED)
-        if suppressed is None:
+        return self._emit(DROPPED, reason, self.check(DROPPED))
+
+    def flush(self, now: float | None = None) -> int:
+        """
+        Log the reports held back for keys whose period is over; return how many were logged.
+
+        For a timer of the node: a burst of bad input that then stops would otherwise never
+        have its count, or its latest message, logged. Each summary restarts its key's period.
+        """
+        now = self.clock() if now is None else now
+        with self._lock:
+            due = [key for key, count in self._suppressed.items()
+                   if count and now - self._last.get(key, now) >= self.period]
+            held = [(key, self._suppressed.pop(key) - 1, self._latest.pop(key)) for key in due]
+            for key in due:
+                self._last[key] = now
+        for key, earlier, text in held:
+            self._emit(key, text, earlier)
+        return len(held)
+
+    def _emit(self, key: Hashable, text: str, earlier: int | None) -> bool:
+        """Log ``text`` of ``key`` with the ``earlier`` reports it stands for (None: held)."""
+        if earlier is None:
+            with self._lock:
+                self._latest[key] = text
             return False
+        if key == DROPPED:
+            text = (f'dropped an input: {text}' if not earlier else
+                    f'dropped {earlier + 1} inputs since the last report; latest: {text}')
+        elif earlier:
+            text += f' ({earlier} more like this since the last report)'
         if self.warn is not None:
-            self.warn(f'dropped {suppressed + 1} input(s) since the last report; '
-                      f'latest: {reason}')
+            self.warn(text)
         return True
