@@ -130,11 +130,13 @@ def test_save_refuses_what_cannot_be_stored(tmp_path):
         save_model(FingerModel(hands={'middle': _model().hands['left']}), tmp_path / 'z.npz')
 
 
-def test_another_format_version_is_refused(saved, tmp_path):
+@pytest.mark.parametrize('version, shown', [(FORMAT_VERSION + 1, 'version 2'),
+                                             (True, 'version True'), (1.0, 'version 1.0')])
+def test_another_format_version_is_refused(saved, tmp_path, version, shown):
     members = _members(saved)
     path = _rewrite(members, tmp_path / 'v2.npz',
-                    metadata=_with_metadata(members, format_version=FORMAT_VERSION + 1))
-    with pytest.raises(ModelFileError, match='format_version.*version 2') as caught:
+                    metadata=_with_metadata(members, format_version=version))
+    with pytest.raises(ModelFileError, match=f'format_version.*{shown}') as caught:
         load_model(path)
     assert caught.value.path == str(path) and caught.value.field == 'metadata.format_version'
 

@@ -547,6 +547,15 @@ def test_a_warn_period_that_cannot_throttle_is_refused_by_name(period):
         config_from_parameters(values, 'both', {})
 
 
+@pytest.mark.parametrize('rate', [0.0, -30.0, float('nan'), 1e9, float('inf')])
+def test_a_fallback_rate_out_of_range_is_refused_by_name(rate):
+    from finger_synth.synthesis.parameters import config_from_parameters, PARAMETERS
+    values = dict({name: default for name, (default, _) in PARAMETERS.items()},
+                  body_ids=[], fallback_rate=rate)
+    with pytest.raises(ValueError, match=r'fallback_rate must be > 0 and <= 1000 Hz'):
+        config_from_parameters(values, 'both', {})
+
+
 def test_status_fields_report_the_estimate(model):
     frames = waving_frames(5, seed=15)
     results, _ = run(FingerSynthesizer(model, SynthesisConfig()), frames)

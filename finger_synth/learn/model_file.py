@@ -299,7 +299,8 @@ def _read_metadata(arrays, path):
     if not isinstance(document, dict) or document.get('format') != FORMAT:
         raise ModelFileError(path, 'metadata.format', f'expected {FORMAT!r}')
     version = document.get('format_version')
-    if version != FORMAT_VERSION:
+    # type(): JSON true equals 1 in Python, and 1.0 is no version this writer ever wrote.
+    if type(version) is not int or version != FORMAT_VERSION:
         raise ModelFileError(path, 'metadata.format_version',
                              f'file has version {version!r}, this finger_synth reads '
                              f'version {FORMAT_VERSION}')

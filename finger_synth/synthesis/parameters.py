@@ -35,6 +35,8 @@ from finger_synth.synthesis.synthesizer import FingerSynthesizer, SynthesisConfi
 # A status per body and frame cost as much as the JointState; a tenth of a second still shows
 # phase and progress live, and mode changes go out at once whatever the rate.
 STATUS_RATE = 10.0
+# Lost bodies' fallback frames at most this often: 1e9 Hz ran the node's timer flat out.
+MAX_FALLBACK_RATE = 1000.0
 
 # An empty list is declared as an integer array without a value (rclpy cannot type an empty
 # list; ROS parameter files give `[]` no type either).
@@ -74,7 +76,7 @@ PARAMETERS = {
     'lost_timeout': (0.25, 'a body not seen this long is lost: fallback frames, s'),
     'drop_timeout': (3.0, 'a body not seen this long is dropped with its estimators, s'),
     'restart_jump': (1.0, 'a stamp this far back is a bridge restart (reset), else dropped, s'),
-    'fallback_rate': (30.0, 'rate of the fallback frames of lost bodies, Hz'),
+    'fallback_rate': (30.0, 'rate of the fallback frames of lost bodies, Hz (at most 1000)'),
     'urdf_path': ('package://finger_synth/urdf/hands.urdf',
                   'hand URDF whose joint limits clip the output (empty: no clipping)'),
     'record_bag': ('', 'rosbag2 directory to record the output into (empty: none)'),
@@ -101,8 +103,9 @@ def config_from_parameters(values: dict, hands: str, joint_limits: dict) -> Synt
         a value out of range, naming the parameter.
 
     """
-    if not values['fallback_rate'] > 0:
-        raise ValueError(f"fallback_rate must be > 0 Hz, got {values['fallback_rate']}")
+    if not 0 < values['fallback_rate'] <= MAX_FALLBACK_RATE:
+        raise ValueError(f'fallback_rate must be > 0 and <= {MAX_FALLBACK_RATE:g} Hz, got '
+                         f"{values['fallback_rate']}")
     if not 0 <= values['warn_period'] < math.inf:  # nan or < 0: every warning went out
         raise ValueError('warn_period must be a finite number >= 0 s, got '
                          f"{values['warn_period']}")
