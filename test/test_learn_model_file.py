@@ -130,8 +130,8 @@ def test_save_refuses_what_cannot_be_stored(tmp_path):
         save_model(FingerModel(hands={'middle': _model().hands['left']}), tmp_path / 'z.npz')
 
 
-@pytest.mark.parametrize('version, shown', [(FORMAT_VERSION + 1, 'version 2'),
-                                             (True, 'version True'), (1.0, 'version 1.0')])
+@pytest.mark.parametrize('version, shown', [
+    (FORMAT_VERSION + 1, 'version 2'), (True, 'version True'), (1.0, 'version 1.0')])
 def test_another_format_version_is_refused(saved, tmp_path, version, shown):
     members = _members(saved)
     path = _rewrite(members, tmp_path / 'v2.npz',
