@@ -63,11 +63,18 @@ def test_records_until_max_messages(context, tmp_path):
     assert records[1].position.tolist() == [0.5, -1.0] and records[0].frame_id == 'spine_base_2'
 
 
-def test_an_output_that_cannot_be_written_is_a_start_up_error(context, tmp_path):
+@pytest.mark.parametrize('output, complaint', [
+    ('file/states.jsonl', 'file: exists and is not a folder'),
+    ('file/deeper/states.jsonl', 'file: exists and is not a folder'),
+    ('folder', 'folder: is a folder, expected a file name')])
+def test_an_output_that_cannot_be_written_is_a_start_up_error(context, tmp_path, output,
+                                                              complaint):
     (tmp_path / 'file').write_text('')
-    with pytest.raises(StartupError, match='output'):
+    (tmp_path / 'folder').mkdir()
+    with pytest.raises(StartupError, match='output') as caught:
         JointStateRecorder(context=context, parameter_overrides=[
-            Parameter('output', value=str(tmp_path / 'file' / 'states.jsonl'))])
+            Parameter('output', value=str(tmp_path / output))])
+    assert str(caught.value).endswith(f'{tmp_path}/{complaint}')
 
 
 def test_an_output_that_fails_after_the_bag_leaves_no_bag_in_the_way_of_a_retry(context,

@@ -68,6 +68,7 @@ def run(args):
     except OSError as exc:
         return fail('corpus', f'cannot write {args.out}: {exc.strerror or exc}')
     if not args.quiet:
-        print(f'corpus: wrote {len(paths)} takes and {LABELS_FILE} to {args.out} '
+        print(f"corpus: wrote {len(paths)} take{'' if len(paths) == 1 else 's'} and "
+              f'{LABELS_FILE} to {args.out} '
               f'in {time.monotonic() - start:.1f} s (synthetic data)', file=sys.stderr)
     return 0

@@ -56,8 +56,20 @@ class JointStateLog:
     """Append JointStateRecords to a new JSON-lines file (``path``'s folder is created)."""
 
     def __init__(self, path):
+        """
+        Create (or empty) the log file ``path``.
+
+        Raises OSError whose text names what is in the way: a file where a folder of the
+        path should be, a folder where the log should be, or the system's reason.
+        """
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except (FileExistsError, NotADirectoryError):
+            blocking = next(p for p in self.path.parents if p.exists())
+            raise OSError(f'{blocking}: exists and is not a folder') from None
+        if self.path.is_dir():
+            raise OSError(f'{self.path}: is a folder, expected a file name')
         self._file = open(self.path, 'w', encoding='utf-8')
         self.count = 0
 
