@@ -295,3 +295,24 @@ def test_record_bag_holds_what_the_node_published(graph, model_file, tmp_path):
     assert stamps[:10] == [s[0] for s in sent]
     np.testing.assert_array_equal(np.array([m.position for m in stored[:10]]),
                                   np.array([g[2] for g in harness.received(8)[:10]]))
+
+
+def test_the_end_of_a_burst_of_warnings_is_logged_once_its_period_is_over(graph):
+    harness, process, log_path = graph
+
+    def poison(i, transforms):
+        return [(parent, child, np.full(3, np.nan) if child.startswith('wrist_right') else t, q)
+                for parent, child, t, q in transforms]
+
+    # Three invalid frames within warn_period (0.5 s): one warning, two held back; then
+    # nothing more arrives but the timer's lost-body frames.
+    send(harness, body_frames(3, body_id=9, seed=10), edit=poison)
+
+    def body_9_warnings():
+        return [line for line in log_path.read_text().splitlines() if 'body 9: invalid' in line]
+
+    assert wait_for(lambda: len(body_9_warnings()) >= 2, timeout=5.0), log_path.read_text()
+    first, summary = body_9_warnings()[:2]
+    assert 'more like this' not in first
+    assert summary.endswith('(1 more like this since the last report)'), summary
+    assert process.poll() is None
