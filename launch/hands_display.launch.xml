@@ -2,7 +2,9 @@
 <!--
   The hands of one performer in RViz: robot_state_publisher serves urdf/hands.urdf with the
   frame prefix body_<body_id>/ (the kinect_bridge attaches those frames to the wrists, see its
-  hand_body_ids parameter) and turns that body's finger JointStates into TF; RViz shows the
+  hand_body_ids parameter) and turns that body's finger JointStates into TF (they must come on
+  /finger_joint_states/body_<body_id>: finger_synth_node per_body_topics true, as the other
+  launch files set it; RViz has no finger links without them); RViz shows the
   skeleton markers, TF and the hands, with a config written for the body at launch
   (finger_synth_rviz_config: RobotModel TF Prefix body_<body_id>). Included by the others.
 -->

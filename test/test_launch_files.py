@@ -525,6 +525,19 @@ def test_the_readme_lists_every_argument_of_every_launch_file_and_no_other():
         assert rows[path.name] == declared, path.name
 
 
+def test_the_readme_says_what_hands_display_needs_from_the_nodes():
+    # Included in a user's own launch file beside finger_synth_node at its defaults
+    # (per_body_topics false), robot_state_publisher got no JointState and RViz found 5 of
+    # the 55 hand links: the README's row named neither the topic nor the parameter.
+    path = REPO / 'launch' / 'hands_display.launch.xml'
+    remaps = {r.get('from'): r.get('to') for r in ElementTree.parse(path).getroot().iter('remap')}
+    topic = remaps['joint_states'].replace('$(var body_id)', '<body_id>')
+    row = next(line for line in (REPO / 'README.md').read_text().splitlines()
+               if line.startswith(f'| `{path.name}` |'))
+    for needed in (f'`{topic}`', '`per_body_topics:=true`', '`hand_body_ids`'):
+        assert needed in row, needed
+
+
 def _rviz_config_process(out, stdout):
     return subprocess.run([sys.executable, '-m', 'finger_synth', 'rviz-config', '--out', str(out)],
                           stdout=stdout, stderr=subprocess.PIPE, cwd=REPO, timeout=60)
