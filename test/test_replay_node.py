@@ -248,6 +248,20 @@ def test_a_replay_played_to_its_end_says_done(bag):
     assert last.endswith(f']: done: {1 + N_FRAMES * 2} messages published'), result.stderr
 
 
+def test_a_wait_that_runs_out_names_the_topics_nobody_subscribed_to(bag):
+    # 'not every topic has a subscriber' left a user guessing which of the bag's five
+    # topics the graph lacked (the markers and ground truth, which no node takes).
+    result = subprocess.run([sys.executable, '-m', 'finger_synth.nodes.replay', str(bag),
+                             '--rate', '10', '--delay', '0', '--wait-for-subscribers', '0.5'],
+                            env=dict(os.environ), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    warning = [line for line in result.stderr.splitlines() if '[WARN]' in line]
+    assert len(warning) == 1, result.stderr
+    assert re.search(r'\]: no subscriber after 0\.5 s on (/\w+, )*'
+                     r'/finger_joint_states_ground_truth(, /\w+)*; playing anyway '
+                     r'\(--topics plays only the topics named\)$', warning[0]), warning[0]
+
+
 def test_topics_without_tf_static_play_no_tf_static(bag, listener):
     _play_to_the_end(bag, listener, '--rate', '2.0', '--topics', '/tf')
     assert len(listener.tf) == N_FRAMES, listener.output

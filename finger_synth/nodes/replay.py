@@ -118,15 +118,16 @@ class ReplayNode(Node):
         self._clock.publish(message)
 
     def _wait_for_subscribers(self, stop):
+        # Names the topics nobody took: --topics then plays only those the graph needs.
         deadline = time.monotonic() + self.wait_for_subscribers
-        while time.monotonic() < deadline and not stop.is_set():
-            publishers = list(self._topic_publishers.values()) + (
-                [self._clock] if self._clock is not None else [])
-            if all(p.get_subscription_count() > 0 for p in publishers):
-                return True
+        pubs = dict(self._topic_publishers, **({'/clock': self._clock} if self._clock else {}))
+        while lonely := sorted(n for n, p in pubs.items() if not p.get_subscription_count()):
+            if time.monotonic() >= deadline or stop.is_set():
+                self.get_logger().warning(
+                    f'no subscriber after {self.wait_for_subscribers:g} s on {", ".join(lonely)}'
+                    '; playing anyway (--topics plays only the topics named)')
+                return
             stop.wait(0.05)
-        self.get_logger().warning('not every topic has a subscriber; playing anyway')
-        return False
 
     def _wait_for_acknowledgements(self, timeout_s=10.0):
         # Reliable messages in flight would be lost if the process left now; a subscriber
