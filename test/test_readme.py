@@ -119,3 +119,13 @@ def test_readme_commands_run_in_order_in_a_scratch_clone(scratch_clone):
     for output in ('out/corpus/labels.csv', 'out/model.npz', 'out/report.json',
                    'out/bench.json', 'out/rep01_bag', 'out/demo/summary.txt'):
         assert (scratch_clone / output).exists(), output
+
+
+def test_the_topic_table_gives_the_depths_the_nodes_publish_with():
+    # The README said keep last 10 for /finger_joint_states, whose writer keeps 100.
+    from finger_synth.nodes.tf_qos import JOINT_STATE_QOS, TF_QOS, TF_STATIC_QOS
+    rows = {match.group(1): match.group(2) for match in re.finditer(
+        r'^\| `(/[a-z_]+)`[^|]*\|([^|]*)\|', README.read_text().replace('\\|', '/'), re.M)}
+    for topic, qos in [('/tf', TF_QOS), ('/tf_static', TF_STATIC_QOS),
+                       ('/finger_joint_states', JOINT_STATE_QOS)]:
+        assert re.search(rf'[;,] reliable, [a-z ]+, keep last {qos.depth}\b', rows[topic]), topic
