@@ -316,3 +316,19 @@ def test_the_end_of_a_burst_of_warnings_is_logged_once_its_period_is_over(graph)
     assert 'more like this' not in first
     assert summary.endswith('(1 more like this since the last report)'), summary
     assert process.poll() is None
+
+
+def test_two_sources_on_one_body_are_a_throttled_warning_not_a_line_per_frame(graph):
+    harness, process, log_path = graph
+    # The same body from two sources whose clocks are a day apart: the node resets it at
+    # every switch of time base.
+    here = body_frames(30, body_id=12, seed=13)
+    elsewhere = body_frames(30, body_id=12, seed=13, start_time=time.time() - 86400.0)
+    send(harness, [frame for pair in zip(here, elsewhere) for frame in pair])
+    assert wait_for(lambda: 'body 12: dropped' in log_path.read_text(), timeout=10.0)
+    resets = [line for line in log_path.read_text().splitlines()
+              if 'body 12: gap_reset' in line]
+    assert resets and all(line.startswith('[WARN]') for line in resets), resets
+    # 60 frames in 2 s under warn_period 0.5 s: a handful of lines, the rest counted.
+    assert len(resets) <= 6 and any('more like this' in line for line in resets), resets
+    assert process.poll() is None

@@ -52,7 +52,8 @@ from tf2_msgs.msg import TFMessage
 
 NODE_NAME = 'finger_synth_node'
 
-_INFO_KINDS = {NoticeKind.NEW_BODY, NoticeKind.LOST, NoticeKind.DROPPED, NoticeKind.GAP_RESET}
+# Not GAP_RESET: two sources publishing one body reset it every frame (a throttled warning).
+_INFO_KINDS = {NoticeKind.NEW_BODY, NoticeKind.LOST, NoticeKind.DROPPED}
 
 
 class FingerSynthNode(Node):
@@ -123,7 +124,7 @@ class FingerSynthNode(Node):
             with np.errstate(all='ignore'):
                 step = work(now_ns, lambda result: self._send(result, started, statuses))
         except Exception as error:  # noqa: B902 - the node must outlive any bad input or state
-            self._warn('internal', f'{failure}: {type(error).__name__}: {error}')
+            self._throttle.report('internal', f'{failure}: {type(error).__name__}: {error}')
         else:
             self._finish(step, statuses)
         self._schedule_tick(now_ns, sooner_only)
@@ -134,7 +135,8 @@ class FingerSynthNode(Node):
         try:
             due_ns = self.synthesizer.next_tick_ns(now_ns, self._fallback_ns)
         except Exception as error:  # noqa: B902 - the node must outlive any bad state
-            self._warn('internal', f'next tick unknown: {type(error).__name__}: {error}')
+            self._throttle.report('internal',
+                                  f'next tick unknown: {type(error).__name__}: {error}')
         self._timer.schedule(due_ns, sooner_only)
 
     # -- output ---------------------------------------------------------------------------
@@ -172,10 +174,7 @@ class FingerSynthNode(Node):
         if notice.kind in _INFO_KINDS:
             self.get_logger().info(text)
         else:
-            self._warn(notice.kind, text)
-
-    def _warn(self, key, text):
-        self._throttle.report(key, text)
+            self._throttle.report(notice.kind, text)
 
     def close(self):
         """Finish the bag, if recording (idempotent)."""
