@@ -121,8 +121,10 @@ def test_readme_commands_run_in_order_in_a_scratch_clone(scratch_clone):
         assert (scratch_clone / output).exists(), output
 
 
+@pytest.mark.ros
 def test_the_topic_table_gives_the_depths_the_nodes_publish_with():
     # The README said keep last 10 for /finger_joint_states, whose writer keeps 100.
+    pytest.importorskip('rclpy')  # tf_qos is of the ROS layer (not in make test-oldest)
     from finger_synth.nodes.tf_qos import JOINT_STATE_QOS, TF_QOS, TF_STATIC_QOS
     rows = {match.group(1): match.group(2) for match in re.finditer(
         r'^\| `(/[a-z_]+)`[^|]*\|([^|]*)\|', README.read_text().replace('\\|', '/'), re.M)}
