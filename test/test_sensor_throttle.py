@@ -77,3 +77,18 @@ def test_flush_logs_what_a_burst_held_back_once_its_period_is_over():
     clock.now += 2.0
     assert throttle.flush() == 1 and messages[-1] == 'dropped an input: fourth'
     assert throttle.dropped == 4
+
+
+def test_flush_leaves_a_count_held_by_a_bare_check_to_the_next_report():
+    clock, messages = FakeClock(), []
+    throttle = LogThrottle(1.0, messages.append, clock)
+    assert throttle.check('a') == 0 and throttle.check('a') is None  # no text to flush
+    throttle.report('b', 'first')
+    throttle.report('b', 'second')
+    clock.now += 1.0
+    assert throttle.flush() == 1 and messages == ['first', 'second']
+    assert throttle.check('a') == 1  # the held count comes with the next one that goes out
+    assert not throttle.report('b', 'third')  # held: the flush restarted b's period
+    clock.now += 1.0
+    assert throttle.report('b', 'fourth') and throttle.flush() == 0  # third went with it
+    assert messages == ['first', 'second', 'fourth (1 more like this since the last report)']

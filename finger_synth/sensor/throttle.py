@@ -63,24 +63,32 @@ class LogThrottle:
 
     def check(self, key: Hashable, now: float | None = None) -> int | None:
         """Return None (suppress) or how many were suppressed before this one (log it)."""
+        return self._check(key, None, now)
+
+    def _check(self, key: Hashable, text: str | None, now: float | None = None) -> int | None:
+        """:meth:`check`, keeping ``text`` of a suppressed report for :meth:`flush`."""
         now = self.clock() if now is None else now
         with self._lock:
             last = self._last.get(key)
             if last is not None and now - last < self.period:
+                # In the same lock as the count: flush (another thread) sees both or neither.
                 self._suppressed[key] = self._suppressed.get(key, 0) + 1
+                if text is not None:
+                    self._latest[key] = text
                 return None
             self._last[key] = now
+            self._latest.pop(key, None)
             return self._suppressed.pop(key, 0)
 
     def report(self, key: Hashable, text: str) -> bool:
         """Log ``text`` unless a report of ``key`` went out within the period; True if logged."""
-        return self._emit(key, text, self.check(key))
+        return self._emit(key, text, self._check(key, text))
 
     def drop(self, reason: str) -> bool:
         """Count one dropped input and report it (throttled); True when this call logged."""
         with self._lock:
             self.dropped += 1
-        return self._emit(DROPPED, reason, self.check(DROPPED))
+        return self._emit(DROPPED, reason, self._check(DROPPED, reason))
 
     def flush(self, now: float | None = None) -> int:
         """
@@ -91,8 +99,9 @@ class LogThrottle:
         """
         now = self.clock() if now is None else now
         with self._lock:
-            due = [key for key, count in self._suppressed.items()
-                   if count and now - self._last.get(key, now) >= self.period]
+            # Keys held by a bare check() have no text to log: their count waits for the next.
+            due = [key for key in self._latest
+                   if now - self._last.get(key, now) >= self.period]
             held = [(key, self._suppressed.pop(key) - 1, self._latest.pop(key)) for key in due]
             for key in due:
                 self._last[key] = now
@@ -103,8 +112,6 @@ class LogThrottle:
     def _emit(self, key: Hashable, text: str, earlier: int | None) -> bool:
         """Log ``text`` of ``key`` with the ``earlier`` reports it stands for (None: held)."""
         if earlier is None:
-            with self._lock:
-                self._latest[key] = text
             return False
         if key == DROPPED:
             text = (f'dropped an input: {text}' if not earlier else
