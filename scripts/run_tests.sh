@@ -24,9 +24,6 @@ export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 export MPLBACKEND=Agg
 cd "$repo"
 echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery LOCALHOST" >&2
-# Two workers where there are two cores (pytest-xdist; TEST_WORKERS to choose, 0 for none), each
-# taking whole files so that a file's module fixtures are built once; conftest.py gives each
-# worker a ROS domain of its own.
-cores=$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)  # nproc obeys OMP_NUM_THREADS
-workers=${TEST_WORKERS:-$(( cores < 2 ? 0 : 2 ))}
-exec "$repo/.venv/bin/python" -m pytest -n "$workers" --dist loadfile "$@"
+# shellcheck source=scripts/test_workers.sh
+. "$repo/scripts/test_workers.sh"
+exec "$repo/.venv/bin/python" -m pytest -n "$(test_workers)" --dist loadfile "$@"

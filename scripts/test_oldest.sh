@@ -40,8 +40,7 @@ cd "$repo"
 mapfile -t tests < <(grep -LE '^(import|from) (rclpy|[a-z0-9_]+_msgs|ament_|finger_synth\.nodes)|importorskip\(.rclpy.\)|colcon' test/test_*.py)
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 MPLBACKEND=Agg
 export PYTHONPATH="$repo${PYTHONPATH:+:$PYTHONPATH}"
-# Workers as scripts/run_tests.sh.
-cores=$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)  # nproc obeys OMP_NUM_THREADS
-workers=${TEST_WORKERS:-$(( cores < 2 ? 0 : 2 ))}
-exec "$venv/bin/python" -m pytest -p no:cacheprovider -n "$workers" --dist loadfile \
+# shellcheck source=scripts/test_workers.sh
+. "$repo/scripts/test_workers.sh"
+exec "$venv/bin/python" -m pytest -p no:cacheprovider -n "$(test_workers)" --dist loadfile \
     -m 'not ros and not linter' "${tests[@]}" "$@"
